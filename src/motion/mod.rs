@@ -1,0 +1,9 @@
+//! Desired object motions: the primitives, composites of them, SE(3) screw interpolation and
+//! the desired wrench.
+
+mod primitive;
+pub mod se3;
+mod trajectory;
+
+pub use primitive::{Goal, Primitive};
+pub use trajectory::{Timing, Trajectory, desired_wrench, min_jerk, screw_state};

@@ -1,0 +1,72 @@
+//! Planning: kinematic reachability, the contact optimisation and the scoring of its solutions.
+
+pub mod evaluate;
+pub mod reach;
+
+use crate::world::IkSettings;
+use evaluate::ScoreSettings;
+use serde::{Deserialize, Serialize};
+
+/// Planner settings, the `[planner]` table of a scenario (all optional, SPEC defaults).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerSettings {
+    /// Inverse kinematics of the reachability heuristic.
+    pub ik: IkSpec,
+    /// Scoring of solutions (D and reward).
+    pub score: ScoreSettings,
+}
+
+/// `[planner.ik]`: the IK of the kinematic-feasibility heuristic.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IkSpec {
+    /// A region is reachable when IK gets the tip within this distance [m] (default 0.01).
+    pub tolerance_m: f64,
+    /// Damping of the least-squares step [m²] (default 1e-3).
+    pub damping: f64,
+    /// Iterations per start (default 100).
+    pub iterations: usize,
+}
+
+impl Default for IkSpec {
+    fn default() -> Self {
+        let d = IkSettings::default();
+        Self {
+            tolerance_m: d.tolerance,
+            damping: d.damping,
+            iterations: d.iterations,
+        }
+    }
+}
+
+impl PlannerSettings {
+    /// Checks every value; on failure returns the field (relative to `planner`) and why.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((field.to_string(), format!("{v}: must be a positive number")))
+            }
+        };
+        positive("ik.tolerance_m", self.ik.tolerance_m)?;
+        positive("ik.damping", self.ik.damping)?;
+        if self.ik.iterations == 0 {
+            return Err(("ik.iterations".into(), "must be at least 1".into()));
+        }
+        positive("score.beta", self.score.beta)?;
+        positive("score.threshold", self.score.threshold)?;
+        Ok(())
+    }
+
+    /// The IK settings these values give.
+    pub fn ik_settings(&self) -> IkSettings {
+        IkSettings {
+            tolerance: self.ik.tolerance_m,
+            damping: self.ik.damping,
+            iterations: self.ik.iterations,
+            ..IkSettings::default()
+        }
+    }
+}

@@ -1,0 +1,605 @@
+//! The scenario TOML schema with its defaults, and its validation into a [`Task`].
+
+use super::{ScenarioError, read_toml};
+use crate::motion::{Goal, Primitive, Timing, Trajectory};
+use crate::plan::PlannerSettings;
+use crate::task::Task;
+use crate::world::urdf::{BUILTIN_FINGER_NAME, UrdfModel};
+use crate::world::{BoxObject, Face, Finger, Ground, Region, solid_box_inertia};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A whole scenario file. Every table is optional except `[motion]`; missing values take the
+/// paper's defaults (SPEC §1, §6).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Task name (the file stem unless given).
+    pub name: Option<String>,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The object.
+    #[serde(default)]
+    pub object: ObjectSpec,
+    /// The ground plane.
+    #[serde(default)]
+    pub ground: GroundSpec,
+    /// The touchable regions.
+    #[serde(default)]
+    pub regions: RegionsSpec,
+    /// The fingers.
+    #[serde(default)]
+    pub fingers: FingersSpec,
+    /// The desired motion.
+    pub motion: MotionSpec,
+    /// Planner settings (filled by the planner issues).
+    #[serde(default)]
+    pub planner: PlannerSettings,
+}
+
+/// `[object]`: a box with uniform density unless an inertia is given.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectSpec {
+    /// Side lengths [m] (default 0.1 each).
+    pub size_m: [f64; 3],
+    /// Mass [kg] (default 0.5).
+    pub mass_kg: f64,
+    /// Inertia about the centre, object axes [kg·m²] (default: solid box).
+    pub inertia_kgm2: Option<[[f64; 3]; 3]>,
+    /// Finger–object friction μ (default 0.8).
+    pub mu: f64,
+    /// Start position of the centre [m] (default: resting on the ground at the origin).
+    pub start_position_m: Option<[f64; 3]>,
+    /// Start orientation as a rotation vector [deg] (default none).
+    pub start_rotation_deg: [f64; 3],
+}
+
+impl Default for ObjectSpec {
+    fn default() -> Self {
+        Self {
+            size_m: [0.1; 3],
+            mass_kg: 0.5,
+            inertia_kgm2: None,
+            mu: 0.8,
+            start_position_m: None,
+            start_rotation_deg: [0.0; 3],
+        }
+    }
+}
+
+/// `[ground]`: the plane z = height.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundSpec {
+    /// Plane height [m] (default 0).
+    pub height_m: f64,
+    /// Object–ground friction μₑ (default 0.8).
+    pub mu: f64,
+    /// Vertices closer than this are in contact [m] (default 0.001).
+    pub contact_tolerance_m: f64,
+}
+
+impl Default for GroundSpec {
+    fn default() -> Self {
+        let g = Ground::default();
+        Self {
+            height_m: g.height,
+            mu: g.mu,
+            contact_tolerance_m: g.tolerance,
+        }
+    }
+}
+
+/// `[regions]`: one centred rectangle per listed face, numbered 1.. in list order.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RegionsSpec {
+    /// Faces to touch (default -x, +x, -y, +y, +z).
+    pub faces: Vec<Face>,
+    /// Half side lengths along the face tangents [m] (default 0.04, 0.04).
+    pub half_size_m: [f64; 2],
+}
+
+impl Default for RegionsSpec {
+    fn default() -> Self {
+        Self {
+            faces: Face::DEFAULT_TOUCHABLE.to_vec(),
+            half_size_m: [0.04, 0.04],
+        }
+    }
+}
+
+/// `[fingers]`: the model file and where each finger's base sits.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FingersSpec {
+    /// URDF model, relative to the scenario file (default: the built-in `assets/finger.urdf`).
+    pub model: Option<PathBuf>,
+    /// Tip sphere radius [m] (default: the model's tip sphere, 0.01).
+    pub tip_radius_m: Option<f64>,
+    /// One entry per finger (default: the two bases of SPEC §6).
+    pub base: Vec<FingerBaseSpec>,
+}
+
+impl Default for FingersSpec {
+    fn default() -> Self {
+        Self {
+            model: None,
+            tip_radius_m: None,
+            base: vec![
+                FingerBaseSpec {
+                    position_m: [-0.0506, 0.0, 0.32],
+                    yaw_deg: 0.0,
+                },
+                FingerBaseSpec {
+                    position_m: [0.0506, 0.0, 0.32],
+                    yaw_deg: 180.0,
+                },
+            ],
+        }
+    }
+}
+
+/// `[[fingers.base]]`: one finger's base pose.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FingerBaseSpec {
+    /// Base position [m].
+    pub position_m: [f64; 3],
+    /// Rotation of the base about the world z axis [deg] (default 0).
+    #[serde(default)]
+    pub yaw_deg: f64,
+}
+
+/// `[motion]`: timing plus either explicit segments or a random composite.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// Time step [s] (default 0.1).
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Steps per contact mode d (default 8).
+    #[serde(default = "default_mode_steps")]
+    pub mode_steps: usize,
+    /// Static steps at the start of each segment (default 24).
+    #[serde(default = "default_half_segment")]
+    pub static_steps: usize,
+    /// Moving steps of each segment (default 24).
+    #[serde(default = "default_half_segment")]
+    pub moving_steps: usize,
+    /// Explicit segments, in order.
+    #[serde(default)]
+    pub segment: Vec<SegmentSpec>,
+    /// A random composite instead of explicit segments.
+    pub random: Option<RandomMotionSpec>,
+}
+
+fn default_dt() -> f64 {
+    Timing::default().dt
+}
+fn default_mode_steps() -> usize {
+    Timing::default().mode_steps
+}
+fn default_half_segment() -> usize {
+    Timing::default().static_steps
+}
+
+/// `[[motion.segment]]`: a primitive whose goal defaults to paper Table II.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentSpec {
+    /// S, SC, R, L or P.
+    pub primitive: Primitive,
+    /// Offset of the centre, world axes [m] (default Table II; for P derived from the pivot).
+    pub offset_m: Option<[f64; 3]>,
+    /// Rotation vector, world axes [deg] (default Table II).
+    pub rotation_deg: Option<[f64; 3]>,
+}
+
+/// `[motion.random]`: `count` segments of one primitive with goals drawn from SPEC §1 ranges.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomMotionSpec {
+    /// Which primitive every segment is.
+    pub primitive: Primitive,
+    /// Number of segments k (T = 48k with the default timing).
+    pub count: usize,
+    /// Seed of the goal generator.
+    pub seed: u64,
+}
+
+/// Checks that every number is finite and passes `ok`, naming `field` otherwise.
+fn check(
+    file: &Path,
+    field: &str,
+    values: &[f64],
+    ok: impl Fn(f64) -> bool,
+    what: &str,
+) -> Result<(), ScenarioError> {
+    for v in values {
+        if !v.is_finite() {
+            return Err(ScenarioError::invalid(
+                file,
+                field,
+                format!("{v} is not a finite number"),
+            ));
+        }
+        if !ok(*v) {
+            return Err(ScenarioError::invalid(file, field, format!("{v}: {what}")));
+        }
+    }
+    Ok(())
+}
+
+impl ScenarioFile {
+    /// Reads a scenario file (without validating it).
+    pub fn read(path: &Path) -> Result<Self, ScenarioError> {
+        read_toml(path)
+    }
+
+    /// Validates the scenario and builds its task; `path` names the file in errors and
+    /// anchors relative model paths.
+    pub fn into_task(self, path: &Path) -> Result<Task, ScenarioError> {
+        let f = path;
+        let any = |_: f64| true;
+        // Object.
+        let o = &self.object;
+        check(
+            f,
+            "object.size_m",
+            &o.size_m,
+            |v| v > 0.0,
+            "must be positive",
+        )?;
+        check(
+            f,
+            "object.mass_kg",
+            &[o.mass_kg],
+            |v| v > 0.0,
+            "must be positive",
+        )?;
+        check(
+            f,
+            "object.mu",
+            &[o.mu],
+            |v| v >= 0.0,
+            "must not be negative",
+        )?;
+        check(
+            f,
+            "object.start_rotation_deg",
+            &o.start_rotation_deg,
+            any,
+            "",
+        )?;
+        let size = Vector3::from(o.size_m);
+        let inertia = match o.inertia_kgm2 {
+            None => solid_box_inertia(&size, o.mass_kg),
+            Some(rows) => {
+                check(f, "object.inertia_kgm2", rows.as_flattened(), any, "")?;
+                let m = Matrix3::from_fn(|r, c| rows[r][c]);
+                if (m - m.transpose()).norm() > 1e-12 * m.norm() {
+                    return Err(ScenarioError::invalid(
+                        f,
+                        "object.inertia_kgm2",
+                        "not symmetric",
+                    ));
+                }
+                if m.symmetric_eigenvalues().min() <= 0.0 {
+                    return Err(ScenarioError::invalid(
+                        f,
+                        "object.inertia_kgm2",
+                        "not positive definite",
+                    ));
+                }
+                m
+            }
+        };
+        let object = BoxObject {
+            size,
+            mass: o.mass_kg,
+            inertia,
+            mu: o.mu,
+        };
+        // Ground.
+        let g = &self.ground;
+        check(f, "ground.height_m", &[g.height_m], any, "")?;
+        check(
+            f,
+            "ground.mu",
+            &[g.mu],
+            |v| v >= 0.0,
+            "must not be negative",
+        )?;
+        check(
+            f,
+            "ground.contact_tolerance_m",
+            &[g.contact_tolerance_m],
+            |v| v > 0.0,
+            "must be positive",
+        )?;
+        let ground = Ground {
+            height: g.height_m,
+            mu: g.mu,
+            tolerance: g.contact_tolerance_m,
+        };
+        // Start pose.
+        let rot = UnitQuaternion::from_scaled_axis(
+            Vector3::from(o.start_rotation_deg).map(f64::to_radians),
+        );
+        let start_p = match o.start_position_m {
+            Some(p) => {
+                check(f, "object.start_position_m", &p, any, "")?;
+                Vector3::from(p)
+            }
+            None => {
+                let lowest = object
+                    .vertices()
+                    .iter()
+                    .map(|v| (rot * v).z)
+                    .fold(f64::INFINITY, f64::min);
+                Vector3::new(0.0, 0.0, ground.height - lowest)
+            }
+        };
+        let start = Isometry3::from_parts(Translation3::from(start_p), rot);
+        if lowest_vertex(&object, &start) < ground.height - 1e-9 {
+            return Err(ScenarioError::invalid(
+                f,
+                "object.start_position_m",
+                "puts the object through the ground",
+            ));
+        }
+        // Regions.
+        let r = &self.regions;
+        check(
+            f,
+            "regions.half_size_m",
+            &r.half_size_m,
+            |v| v > 0.0,
+            "must be positive",
+        )?;
+        if r.faces.is_empty() {
+            return Err(ScenarioError::invalid(f, "regions.faces", "lists no face"));
+        }
+        let mut regions = Vec::new();
+        for (i, &face) in r.faces.iter().enumerate() {
+            if r.faces[..i].contains(&face) {
+                return Err(ScenarioError::invalid(
+                    f,
+                    format!("regions.faces[{i}]"),
+                    format!("face {} is listed twice", face.name()),
+                ));
+            }
+            let ext = face.half_extent(&object);
+            for (half, ext) in r.half_size_m.iter().zip(ext) {
+                if *half > ext + 1e-12 {
+                    return Err(ScenarioError::invalid(
+                        f,
+                        "regions.half_size_m",
+                        format!(
+                            "half size {} m is larger than face {} (half extent {} m)",
+                            half,
+                            face.name(),
+                            ext
+                        ),
+                    ));
+                }
+            }
+            regions.push(Region::on_face(i + 1, face, &object, r.half_size_m));
+        }
+        // Fingers.
+        let fs = &self.fingers;
+        let (model, model_name) = match &fs.model {
+            None => (
+                UrdfModel::builtin_finger(),
+                PathBuf::from(BUILTIN_FINGER_NAME),
+            ),
+            Some(rel) => {
+                let full = path.parent().unwrap_or(Path::new(".")).join(rel);
+                let m = UrdfModel::from_file(&full).map_err(|source| ScenarioError::Model {
+                    file: f.to_path_buf(),
+                    source,
+                })?;
+                (m, full)
+            }
+        };
+        if let Some(radius) = fs.tip_radius_m {
+            check(
+                f,
+                "fingers.tip_radius_m",
+                &[radius],
+                |v| v > 0.0,
+                "must be positive",
+            )?;
+        }
+        if fs.base.is_empty() {
+            return Err(ScenarioError::invalid(f, "fingers.base", "lists no finger"));
+        }
+        let mut fingers = Vec::new();
+        for (i, b) in fs.base.iter().enumerate() {
+            let field = format!("fingers.base[{i}]");
+            check(f, &format!("{field}.position_m"), &b.position_m, any, "")?;
+            check(f, &format!("{field}.yaw_deg"), &[b.yaw_deg], any, "")?;
+            let base = Isometry3::from_parts(
+                Translation3::from(Vector3::from(b.position_m)),
+                UnitQuaternion::from_scaled_axis(Vector3::z() * b.yaw_deg.to_radians()),
+            );
+            let finger = Finger::new(model.clone(), base, fs.tip_radius_m, &model_name).map_err(
+                |source| ScenarioError::Model {
+                    file: f.to_path_buf(),
+                    source,
+                },
+            )?;
+            fingers.push(finger);
+        }
+        // Motion.
+        let (trajectory, goals) = self.motion.build(f, &start, &object)?;
+        for (k, s) in trajectory.steps.iter().enumerate() {
+            if lowest_vertex(&object, &s.pose) < ground.height - 1e-6 {
+                let seg = k / trajectory.timing.segment_steps();
+                let field = if self.motion.random.is_some() {
+                    "motion.random".to_string()
+                } else {
+                    format!("motion.segment[{seg}]")
+                };
+                return Err(ScenarioError::invalid(
+                    f,
+                    field,
+                    format!(
+                        "the goal puts the object through the ground at step {k} (t = {:.1} s)",
+                        k as f64 * trajectory.timing.dt
+                    ),
+                ));
+            }
+        }
+        // Planner.
+        self.planner.validate().map_err(|(field, reason)| {
+            ScenarioError::invalid(f, format!("planner.{field}"), reason)
+        })?;
+        let name = self.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map_or("task".into(), |s| s.to_string_lossy().into_owned())
+        });
+        Ok(Task::new(crate::task::TaskParts {
+            name,
+            description: self.description,
+            object,
+            start,
+            regions,
+            ground,
+            fingers,
+            trajectory,
+            goals,
+            planner: self.planner,
+        }))
+    }
+}
+
+fn lowest_vertex(object: &BoxObject, pose: &Isometry3<f64>) -> f64 {
+    object
+        .vertices()
+        .iter()
+        .map(|v| (pose * v).z)
+        .fold(f64::INFINITY, f64::min)
+}
+
+impl MotionSpec {
+    /// Validates the timing and goals and samples the trajectory.
+    fn build(
+        &self,
+        f: &Path,
+        start: &Isometry3<f64>,
+        object: &BoxObject,
+    ) -> Result<(Trajectory, Vec<Goal>), ScenarioError> {
+        check(
+            f,
+            "motion.dt_s",
+            &[self.dt_s],
+            |v| v > 0.0,
+            "must be positive",
+        )?;
+        if self.mode_steps == 0 {
+            return Err(ScenarioError::invalid(
+                f,
+                "motion.mode_steps",
+                "must be at least 1",
+            ));
+        }
+        if self.moving_steps == 0 {
+            return Err(ScenarioError::invalid(
+                f,
+                "motion.moving_steps",
+                "must be at least 1",
+            ));
+        }
+        let timing = Timing {
+            dt: self.dt_s,
+            mode_steps: self.mode_steps,
+            static_steps: self.static_steps,
+            moving_steps: self.moving_steps,
+        };
+        if !timing.segment_steps().is_multiple_of(timing.mode_steps) {
+            return Err(ScenarioError::invalid(
+                f,
+                "motion.mode_steps",
+                format!(
+                    "a segment of {} + {} steps is not a multiple of d = {}",
+                    self.static_steps, self.moving_steps, self.mode_steps
+                ),
+            ));
+        }
+        let goals = match (&self.random, self.segment.is_empty()) {
+            (Some(_), false) => {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "motion",
+                    "give either [[motion.segment]] or [motion.random], not both",
+                ));
+            }
+            (None, true) => {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "motion",
+                    "no motion: give [[motion.segment]] entries or [motion.random]",
+                ));
+            }
+            (Some(r), true) => {
+                if r.count == 0 {
+                    return Err(ScenarioError::invalid(
+                        f,
+                        "motion.random.count",
+                        "must be at least 1",
+                    ));
+                }
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(r.seed);
+                let mut pose = *start;
+                let mut goals = Vec::new();
+                for _ in 0..r.count {
+                    let g = r.primitive.random_goal(&pose, &mut rng);
+                    pose = g.resolve(&pose, object);
+                    goals.push(g);
+                }
+                goals
+            }
+            (None, false) => {
+                let mut goals = Vec::new();
+                for (i, s) in self.segment.iter().enumerate() {
+                    let mut g = Goal::table2(s.primitive);
+                    if let Some(off) = s.offset_m {
+                        check(
+                            f,
+                            &format!("motion.segment[{i}].offset_m"),
+                            &off,
+                            |_| true,
+                            "",
+                        )?;
+                        g.offset = Some(Vector3::from(off));
+                    }
+                    if let Some(rot) = s.rotation_deg {
+                        let field = format!("motion.segment[{i}].rotation_deg");
+                        check(f, &field, &rot, |_| true, "")?;
+                        let v = Vector3::from(rot);
+                        if v.norm() >= 180.0 {
+                            return Err(ScenarioError::invalid(
+                                f,
+                                field,
+                                "a rotation must be below 180° (the screw is ambiguous at 180°)",
+                            ));
+                        }
+                        g.rotation = v.map(f64::to_radians);
+                    }
+                    goals.push(g);
+                }
+                goals
+            }
+        };
+        Ok((
+            Trajectory::from_goals(*start, &goals, object, timing),
+            goals,
+        ))
+    }
+}
