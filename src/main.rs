@@ -7,6 +7,7 @@ use dexplan::inspect::InspectReport;
 use dexplan::scenario::Suite;
 use dexplan::task::Task;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(
@@ -55,8 +56,17 @@ fn is_suite(path: &Path) -> Result<bool> {
         .unwrap_or(false))
 }
 
-fn main() -> Result<()> {
-    let cli = Cli::parse();
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Inspect { paths, json } => {
             for path in scenario_paths(&paths)? {

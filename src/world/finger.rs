@@ -179,7 +179,7 @@ impl Finger {
 
     /// Damped-least-squares IK of the tip centre toward `target`, starting from `start`
     /// (or the default posture), with joint limits enforced at every iteration. If that start
-    /// fails, a few fixed alternative starts are tried, so the answer is deterministic.
+    /// fails, a fixed grid of other starts is tried in order, so the answer is deterministic.
     pub fn ik(
         &self,
         target: &Point3<f64>,
@@ -191,11 +191,14 @@ impl Finger {
         if start.is_some() {
             starts.push(default);
         }
-        // Alternative elbow branches and shoulder swings.
-        for q1 in [-0.6, 0.6] {
-            starts.push(self.clamp(&Vector3::new(q1, default[1], default[2])));
+        // Then a fixed grid of postures across the joint ranges (both elbow branches).
+        for q1 in [0.0, -0.8, 0.8] {
+            for q2 in [0.0, -1.0, 1.0] {
+                for q3 in [-1.5, 1.5, -2.7, 2.7, -0.5, 0.5] {
+                    starts.push(self.clamp(&Vector3::new(q1, q2, q3)));
+                }
+            }
         }
-        starts.push(self.clamp(&Vector3::new(0.0, -default[1], -default[2])));
         let mut best: Option<IkSolution> = None;
         for s in starts {
             let sol = self.ik_from(target, s, settings);
@@ -209,22 +212,34 @@ impl Finger {
         best.expect("at least one start")
     }
 
+    /// Levenberg–Marquardt form of damped least squares: the damping starts at
+    /// `settings.damping` and is halved after a step that lowers the error, quadrupled (and the
+    /// step refused) after one that does not; limits are enforced by clamping every step.
     fn ik_from(&self, target: &Point3<f64>, mut q: JointAngles, s: &IkSettings) -> IkSolution {
         let posture = self.clamp(&s.default_posture);
+        let mut error = (target - self.tip(&q)).norm();
+        let mut damping = s.damping;
         for _ in 0..s.iterations {
-            let e = target - self.tip(&q);
-            if e.norm() < 1e-9 {
+            if error < 1e-10 {
                 break;
             }
+            let e = target - self.tip(&q);
             let j = self.jacobian(&q);
-            let jjt = j * j.transpose() + Matrix3::identity() * s.damping;
+            let jjt = j * j.transpose() + Matrix3::identity() * damping;
             let Some(inv) = jjt.try_inverse() else { break };
             let j_pinv = j.transpose() * inv;
             let null = Matrix3::identity() - j_pinv * j;
             let dq = j_pinv * e + null * (posture - q) * s.posture_gain;
-            q = self.clamp(&(q + dq));
+            let candidate = self.clamp(&(q + dq));
+            let new_error = (target - self.tip(&candidate)).norm();
+            if new_error < error {
+                q = candidate;
+                error = new_error;
+                damping = (damping * 0.5).max(1e-12);
+            } else {
+                damping *= 4.0;
+            }
         }
-        let error = (target - self.tip(&q)).norm();
         IkSolution {
             q,
             error,
