@@ -1,7 +1,10 @@
 //! Planning: kinematic reachability, the contact optimisation and the scoring of its solutions.
 
+pub mod admm;
+pub mod contact_plan;
 pub mod evaluate;
 pub mod reach;
+pub mod sequence;
 
 use crate::world::IkSettings;
 use evaluate::ScoreSettings;
@@ -15,6 +18,8 @@ pub struct PlannerSettings {
     pub ik: IkSpec,
     /// Scoring of solutions (D and reward).
     pub score: ScoreSettings,
+    /// The contact optimisation.
+    pub admm: admm::AdmmSettings,
 }
 
 /// `[planner.ik]`: the IK of the kinematic-feasibility heuristic.
@@ -57,7 +62,9 @@ impl PlannerSettings {
         }
         positive("score.beta", self.score.beta)?;
         positive("score.threshold", self.score.threshold)?;
-        Ok(())
+        self.admm
+            .validate()
+            .map_err(|(field, reason)| (format!("admm.{field}"), reason))
     }
 
     /// The IK settings these values give.

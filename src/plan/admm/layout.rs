@@ -1,0 +1,180 @@
+//! Where every unknown of the contact optimisation lives: force variables per step (z) and
+//! location variables per block of constant region (x).
+
+use crate::plan::sequence::ContactSequence;
+use crate::task::Task;
+use nalgebra::{Matrix3, Matrix3x2, Point2, Vector3};
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+
+/// A run of consecutive steps during which one finger stays on one region: one contact
+/// location on the object for the whole run (sticking).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Block {
+    /// Finger index (0-based).
+    pub finger: usize,
+    /// Region number (1-based).
+    pub region: usize,
+    /// The steps of the run.
+    pub steps: Range<usize>,
+}
+
+/// A finger in contact at one step.
+#[derive(Debug, Clone)]
+pub(crate) struct FingerSlot {
+    /// Finger index.
+    pub finger: usize,
+    /// Block index in [`Layout::blocks`].
+    pub block: usize,
+    /// First of the 3 force variables (world frame).
+    pub var: usize,
+    /// Outward region normal, world frame.
+    pub normal: Vector3<f64>,
+    /// Region tangents, world frame.
+    pub tangents: [Vector3<f64>; 2],
+}
+
+/// A ground contact at one step.
+#[derive(Debug, Clone)]
+pub(crate) struct GroundSlot {
+    /// Lever from the centre of mass, world axes [m].
+    pub lever: Vector3<f64>,
+    /// First variable: 3 force components if sticking, 1 normal force if sliding.
+    pub var: usize,
+    /// Unit force direction per unit normal force for a sliding contact: ẑ − μₑ·ŝ.
+    pub sliding: Option<Vector3<f64>>,
+}
+
+/// All unknowns of one step.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct StepSlots {
+    pub fingers: Vec<FingerSlot>,
+    pub ground: Vec<GroundSlot>,
+    /// The variables of this step: `vars.start .. vars.end`.
+    pub vars: Range<usize>,
+}
+
+/// The whole variable layout of one (task, sequence) pair.
+#[derive(Debug, Clone)]
+pub(crate) struct Layout {
+    pub steps: Vec<StepSlots>,
+    pub blocks: Vec<Block>,
+    /// Number of force variables.
+    pub n: usize,
+    /// Rotation of the object at every step (levers rotate with it).
+    pub rotations: Vec<Matrix3<f64>>,
+}
+
+impl Layout {
+    /// Lays out the variables of `seq` (checked against `task` beforehand).
+    pub fn new(task: &Task, seq: &ContactSequence) -> Self {
+        let d = task.trajectory.timing.mode_steps;
+        let n_steps = task.trajectory.len();
+        let n_fingers = task.fingers.len();
+        // Blocks: maximal runs of one finger on one region.
+        let mut blocks: Vec<Block> = Vec::new();
+        let mut open: Vec<Option<usize>> = vec![None; n_fingers];
+        let mut block_of = vec![vec![None; n_steps]; n_fingers];
+        for t in 0..n_steps {
+            for c in 0..n_fingers {
+                let region = seq.region_at(c, t, d);
+                if region == 0 {
+                    open[c] = None;
+                    continue;
+                }
+                let idx = match open[c] {
+                    Some(b) if blocks[b].region == region => {
+                        blocks[b].steps.end = t + 1;
+                        b
+                    }
+                    _ => {
+                        blocks.push(Block {
+                            finger: c,
+                            region,
+                            steps: t..t + 1,
+                        });
+                        blocks.len() - 1
+                    }
+                };
+                open[c] = Some(idx);
+                block_of[c][t] = Some(idx);
+            }
+        }
+        let mut n = 0;
+        let mut steps = Vec::with_capacity(n_steps);
+        let mut rotations = Vec::with_capacity(n_steps);
+        for t in 0..n_steps {
+            let rot = *task.trajectory.steps[t]
+                .pose
+                .rotation
+                .to_rotation_matrix()
+                .matrix();
+            let start = n;
+            let mut slots = StepSlots::default();
+            for c in 0..n_fingers {
+                if let Some(block) = block_of[c][t] {
+                    let region = task.region(blocks[block].region).expect("checked sequence");
+                    slots.fingers.push(FingerSlot {
+                        finger: c,
+                        block,
+                        var: n,
+                        normal: rot * region.normal,
+                        tangents: [rot * region.tangents[0], rot * region.tangents[1]],
+                    });
+                    n += 3;
+                }
+            }
+            for g in &task.ground_contacts[t] {
+                let sliding = g.sliding.map(|s| Vector3::z() - s * task.ground.mu);
+                slots.ground.push(GroundSlot {
+                    lever: g.lever,
+                    var: n,
+                    sliding,
+                });
+                n += if sliding.is_some() { 1 } else { 3 };
+            }
+            slots.vars = start..n;
+            steps.push(slots);
+            rotations.push(rot);
+        }
+        Self {
+            steps,
+            blocks,
+            n,
+            rotations,
+        }
+    }
+
+    /// Lever of block `b`'s contact point from the centre of mass at step `t`, world axes,
+    /// for tangent coordinates `uv` [m].
+    pub fn lever(&self, task: &Task, b: usize, uv: &Point2<f64>, t: usize) -> Vector3<f64> {
+        let region = task
+            .region(self.blocks[b].region)
+            .expect("checked sequence");
+        self.rotations[t] * region.point(uv).coords
+    }
+
+    /// d(lever)/d(uv) at step `t`: R·[t₁ t₂] (3×2).
+    pub fn lever_jacobian(&self, task: &Task, b: usize, t: usize) -> Matrix3x2<f64> {
+        let region = task
+            .region(self.blocks[b].region)
+            .expect("checked sequence");
+        self.rotations[t] * Matrix3x2::from_columns(&region.tangents)
+    }
+
+    /// The world force of every finger slot and ground slot at step `t` from the variables.
+    pub fn forces(&self, t: usize, z: &[f64]) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let s = &self.steps[t];
+        let v3 = |i: usize| Vector3::new(z[i], z[i + 1], z[i + 2]);
+        let fingers = s.fingers.iter().map(|f| v3(f.var)).collect();
+        let ground = s
+            .ground
+            .iter()
+            .map(|g| match g.sliding {
+                Some(dir) => dir * z[g.var],
+                None => v3(g.var),
+            })
+            .collect();
+        (fingers, ground)
+    }
+}

@@ -1,0 +1,394 @@
+//! Contact optimisation by ADMM on the biconvex split of paper eq. 5 (SPEC §2).
+//!
+//! Given a contact sequence, find contact locations x (region coordinates, one per block of
+//! constant region) and forces z (fingers and ground, every step) with
+//! G(x, z) = Σ r_c × f_c + Σ r_e × f_e − τ_des = 0. Scaled-form ADMM:
+//!
+//! z ← argmin g(z) + ρ/2 ‖G(x, z) + u‖²     ([`zstep`]: conic QP, clarabel)
+//! x ← argmin f(x) + ρ/2 ‖G(x, z) + u‖²     ([`xstep`]: box QP, clarabel)
+//! u ← u + G(x, z)
+//!
+//! stopping when max_t ‖G_t‖ ≤ ε_τ and the locations moved less than ε_x, with ρ raised
+//! whenever the torque residual does not shrink fast enough (see [`AdmmSettings::adapt_rho`]).
+
+mod csc;
+mod layout;
+mod xstep;
+mod zstep;
+
+pub use layout::Block;
+
+use crate::plan::sequence::ContactSequence;
+use crate::task::Task;
+use layout::Layout;
+use nalgebra::{Point2, Vector3};
+use serde::{Deserialize, Serialize};
+use zstep::SubproblemFailure;
+
+/// ADMM settings, the `[planner.admm]` table of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdmmSettings {
+    /// Initial penalty ρ on the torque coupling (default 1e4).
+    pub rho: f64,
+    /// Adapt ρ (default true): as in augmented-Lagrangian methods, ρ grows by `rho_factor`
+    /// whenever an iteration fails to shrink the torque residual by the factor `decrease`.
+    /// (Residual balancing against the dual residual was tried first and measured worse: the
+    /// torque residual lives on a scale of 1e-6 N·m and the dual residual on ρ times that,
+    /// so balancing drove ρ down and the sliding task stalled at 2e-5 N·m after 50
+    /// iterations.)
+    pub adapt_rho: bool,
+    /// Required shrink factor of the torque residual per iteration (default 0.25).
+    pub decrease: f64,
+    /// Factor ρ grows by (default 10).
+    pub rho_factor: f64,
+    /// Largest ρ (default 1e7; clarabel failed numerically on the SC task at 1e8).
+    pub rho_max: f64,
+    /// Iteration limit (default 50).
+    pub max_iterations: usize,
+    /// Stop when every step's torque residual ‖G_t‖ is below this [N·m] (default 1e-7).
+    pub torque_tolerance: f64,
+    /// … and no location moved more than this in the last iteration [m] (default 1e-5).
+    pub location_tolerance: f64,
+    /// Forces are kept in cones narrowed to (1 − margin)·μ (default 0).
+    pub friction_margin: f64,
+    /// Least normal force of every ground contact [N] (default 0).
+    pub min_ground_normal: f64,
+    /// Bound on every component of a finger force [N] (default 10).
+    pub max_force: f64,
+    /// Weight of ‖f_e‖² for ground forces, which cost 4 leaves free; a small value makes the
+    /// z-update strictly convex (default 1e-4).
+    pub ground_force_weight: f64,
+}
+
+impl Default for AdmmSettings {
+    fn default() -> Self {
+        Self {
+            rho: 1e4,
+            adapt_rho: true,
+            decrease: 0.25,
+            rho_factor: 10.0,
+            rho_max: 1e7,
+            max_iterations: 50,
+            torque_tolerance: 1e-7,
+            location_tolerance: 1e-5,
+            friction_margin: 0.0,
+            min_ground_normal: 0.0,
+            max_force: 10.0,
+            ground_force_weight: 1e-4,
+        }
+    }
+}
+
+impl AdmmSettings {
+    /// Checks every value; on failure returns the field and why.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let check = |field: &str, v: f64, ok: bool, what: &str| {
+            if v.is_finite() && ok {
+                Ok(())
+            } else {
+                Err((field.to_string(), format!("{v}: {what}")))
+            }
+        };
+        check("rho", self.rho, self.rho > 0.0, "must be positive")?;
+        let d = self.decrease;
+        check("decrease", d, d > 0.0 && d < 1.0, "must be in (0, 1)")?;
+        check(
+            "rho_factor",
+            self.rho_factor,
+            self.rho_factor > 1.0,
+            "must be above 1",
+        )?;
+        check(
+            "rho_max",
+            self.rho_max,
+            self.rho_max >= self.rho,
+            "must be at least rho",
+        )?;
+        if self.max_iterations == 0 {
+            return Err(("max_iterations".into(), "must be at least 1".into()));
+        }
+        let tol = self.torque_tolerance;
+        check("torque_tolerance", tol, tol > 0.0, "must be positive")?;
+        let tol = self.location_tolerance;
+        check("location_tolerance", tol, tol > 0.0, "must be positive")?;
+        let m = self.friction_margin;
+        check(
+            "friction_margin",
+            m,
+            (0.0..1.0).contains(&m),
+            "must be in [0, 1)",
+        )?;
+        let f = self.min_ground_normal;
+        check("min_ground_normal", f, f >= 0.0, "must not be negative")?;
+        check(
+            "max_force",
+            self.max_force,
+            self.max_force > 0.0,
+            "must be positive",
+        )?;
+        let w = self.ground_force_weight;
+        check("ground_force_weight", w, w >= 0.0, "must not be negative")?;
+        Ok(())
+    }
+}
+
+/// How an ADMM run ended. Never a panic: every failure is one of these.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdmmStatus {
+    /// Torque residual and location change below tolerance.
+    Converged,
+    /// Stopped at the iteration limit.
+    IterationLimit,
+    /// A sub-problem has no solution (e.g. the forces cannot balance gravity).
+    Infeasible,
+    /// The conic solver failed or produced non-finite numbers.
+    NumericalFailure,
+}
+
+/// State carried from one solve to another of a similar sequence.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct WarmStart {
+    /// Locations of earlier blocks: (block, region coordinates [m]).
+    pub locations: Vec<(Block, [f64; 2])>,
+    /// Scaled duals per step.
+    pub duals: Vec<[f64; 3]>,
+    /// Penalty reached.
+    pub rho: f64,
+}
+
+/// Residuals after one ADMM iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IterationRecord {
+    /// Largest torque residual max_t ‖G_t‖ [N·m].
+    pub torque_residual: f64,
+    /// Dual residual ρ‖G(x⁺, z⁺) − G(x, z⁺)‖ [N·m].
+    pub dual_residual: f64,
+    /// Largest location change [m].
+    pub location_change: f64,
+    /// Penalty used in this iteration.
+    pub rho: f64,
+}
+
+/// The result of one ADMM run.
+#[derive(Debug, Clone)]
+pub struct AdmmSolution {
+    /// How it ended.
+    pub status: AdmmStatus,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Blocks of constant region, in the order of `locations`.
+    pub blocks: Vec<Block>,
+    /// Region coordinates of each block [m].
+    pub locations: Vec<Point2<f64>>,
+    /// Per step, the force of each finger (zero when free), world frame [N].
+    pub finger_forces: Vec<Vec<Vector3<f64>>>,
+    /// Per step, the contact point of each finger in the object frame (`None` when free) [m].
+    pub finger_locations: Vec<Vec<Option<nalgebra::Point3<f64>>>>,
+    /// Per step, the force of each ground contact of `task.ground_contacts[t]` [N].
+    pub ground_forces: Vec<Vec<Vector3<f64>>>,
+    /// Largest torque residual max_t ‖G_t‖ [N·m].
+    pub torque_residual: f64,
+    /// Largest force-balance residual max_t ‖Σf − f_des‖ [N].
+    pub force_residual: f64,
+    /// Final penalty ρ.
+    pub rho: f64,
+    /// State to warm-start a later solve.
+    pub warm: WarmStart,
+    /// Residuals of every iteration.
+    pub trace: Vec<IterationRecord>,
+}
+
+/// Runs the ADMM for `seq` (checked against `task` beforehand).
+pub fn solve(
+    task: &Task,
+    seq: &ContactSequence,
+    settings: &AdmmSettings,
+    warm: Option<&WarmStart>,
+) -> AdmmSolution {
+    let layout = Layout::new(task, seq);
+    let steps = task.trajectory.len();
+    let mut x: Vec<Point2<f64>> = layout
+        .blocks
+        .iter()
+        .map(|b| {
+            warm.and_then(|w| w.locations.iter().find(|(wb, _)| wb == b))
+                .map_or(Point2::origin(), |(_, p)| Point2::new(p[0], p[1]))
+        })
+        .collect();
+    let mut u: Vec<Vector3<f64>> = (0..steps)
+        .map(|t| {
+            warm.and_then(|w| w.duals.get(t))
+                .map_or(Vector3::zeros(), |d| Vector3::from(*d))
+        })
+        .collect();
+    let mut rho = warm.map_or(settings.rho, |w| w.rho).max(f64::MIN_POSITIVE);
+    let mut z = vec![0.0; layout.n];
+    let mut status = AdmmStatus::IterationLimit;
+    let mut trace = Vec::new();
+    let mut previous = f64::INFINITY;
+    for _ in 0..settings.max_iterations {
+        let levers = levers(task, &layout, &x);
+        z = match zstep::solve(task, &layout, &levers, &u, rho, settings) {
+            Ok(z) => z,
+            Err(f) => {
+                status = failure(f);
+                break;
+            }
+        };
+        let x_new = match xstep::solve(task, &layout, &z, &u, rho) {
+            Ok(x) => x,
+            Err(f) => {
+                status = failure(f);
+                break;
+            }
+        };
+        let g_old = torque_residuals(task, &layout, &x, &z);
+        let g = torque_residuals(task, &layout, &x_new, &z);
+        let dx = x
+            .iter()
+            .zip(&x_new)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        x = x_new;
+        for (ut, gt) in u.iter_mut().zip(&g) {
+            *ut += gt;
+        }
+        let worst = g.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        if !worst.is_finite() {
+            status = AdmmStatus::NumericalFailure;
+            break;
+        }
+        let s = rho
+            * g.iter()
+                .zip(&g_old)
+                .map(|(a, b)| (a - b).norm_squared())
+                .sum::<f64>()
+                .sqrt();
+        trace.push(IterationRecord {
+            torque_residual: worst,
+            dual_residual: s,
+            location_change: dx,
+            rho,
+        });
+        if worst <= settings.torque_tolerance && dx <= settings.location_tolerance {
+            status = AdmmStatus::Converged;
+            break;
+        }
+        if settings.adapt_rho && worst > settings.decrease * previous {
+            let new_rho = (rho * settings.rho_factor).min(settings.rho_max);
+            for ut in u.iter_mut() {
+                *ut *= rho / new_rho;
+            }
+            rho = new_rho;
+        }
+        previous = worst;
+    }
+    assemble(task, &layout, x, z, u, rho, status, trace)
+}
+
+fn failure(f: SubproblemFailure) -> AdmmStatus {
+    match f {
+        SubproblemFailure::Infeasible => AdmmStatus::Infeasible,
+        SubproblemFailure::Numerical => AdmmStatus::NumericalFailure,
+    }
+}
+
+/// Lever of every finger slot at every step for locations `x`.
+fn levers(task: &Task, layout: &Layout, x: &[Point2<f64>]) -> Vec<Vec<Vector3<f64>>> {
+    layout
+        .steps
+        .iter()
+        .enumerate()
+        .map(|(t, s)| {
+            s.fingers
+                .iter()
+                .map(|f| layout.lever(task, f.block, &x[f.block], t))
+                .collect()
+        })
+        .collect()
+}
+
+/// G_t = Σ r_c × f_c + Σ r_e × f_e − τ_des at every step, by direct cross products.
+fn torque_residuals(
+    task: &Task,
+    layout: &Layout,
+    x: &[Point2<f64>],
+    z: &[f64],
+) -> Vec<Vector3<f64>> {
+    (0..layout.steps.len())
+        .map(|t| {
+            let (fingers, ground) = layout.forces(t, z);
+            let s = &layout.steps[t];
+            let mut g = -task.wrenches[t].1;
+            for (slot, f) in s.fingers.iter().zip(&fingers) {
+                g += layout.lever(task, slot.block, &x[slot.block], t).cross(f);
+            }
+            for (slot, f) in s.ground.iter().zip(&ground) {
+                g += slot.lever.cross(f);
+            }
+            g
+        })
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn assemble(
+    task: &Task,
+    layout: &Layout,
+    x: Vec<Point2<f64>>,
+    z: Vec<f64>,
+    u: Vec<Vector3<f64>>,
+    rho: f64,
+    status: AdmmStatus,
+    trace: Vec<IterationRecord>,
+) -> AdmmSolution {
+    let n_fingers = task.fingers.len();
+    let steps = layout.steps.len();
+    let mut finger_forces = vec![vec![Vector3::zeros(); n_fingers]; steps];
+    let mut finger_locations = vec![vec![None; n_fingers]; steps];
+    let mut ground_forces = Vec::with_capacity(steps);
+    let mut force_residual: f64 = 0.0;
+    for (t, s) in layout.steps.iter().enumerate() {
+        let (fingers, ground) = layout.forces(t, &z);
+        for (slot, f) in s.fingers.iter().zip(&fingers) {
+            finger_forces[t][slot.finger] = *f;
+            let region = task
+                .region(layout.blocks[slot.block].region)
+                .expect("checked");
+            finger_locations[t][slot.finger] = Some(region.point(&x[slot.block]));
+        }
+        let total: Vector3<f64> = fingers.iter().chain(&ground).sum();
+        force_residual = force_residual.max((total - task.wrenches[t].0).norm());
+        ground_forces.push(ground);
+    }
+    let torque_residual = torque_residuals(task, layout, &x, &z)
+        .iter()
+        .map(|g| g.norm())
+        .fold(0.0, f64::max);
+    let warm = WarmStart {
+        locations: layout
+            .blocks
+            .iter()
+            .cloned()
+            .zip(x.iter().map(|p| [p.x, p.y]))
+            .collect(),
+        duals: u.iter().map(|v| [v.x, v.y, v.z]).collect(),
+        rho,
+    };
+    AdmmSolution {
+        status,
+        iterations: trace.len(),
+        blocks: layout.blocks.clone(),
+        locations: x,
+        finger_forces,
+        finger_locations,
+        ground_forces,
+        torque_residual,
+        force_residual,
+        rho,
+        warm,
+        trace,
+    }
+}
