@@ -60,8 +60,8 @@ fn ik_reaches_forward_kinematics_targets_within_a_millimetre() {
             );
             let target = finger.tip(&q);
             let sol = finger.ik(&target, None, &settings);
-            for i in 0..3 {
-                assert!(sol.q[i] >= limits[i].0 && sol.q[i] <= limits[i].1);
+            for (q, (lo, hi)) in sol.q.iter().zip(limits) {
+                assert!(*q >= lo && *q <= hi);
             }
             // The reported error is the true distance.
             assert!(((finger.tip(&sol.q) - target).norm() - sol.error).abs() < 1e-12);

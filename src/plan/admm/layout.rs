@@ -74,9 +74,10 @@ impl Layout {
         // Blocks: maximal runs of one finger on one region.
         let mut blocks: Vec<Block> = Vec::new();
         let mut open: Vec<Option<usize>> = vec![None; n_fingers];
-        let mut block_of = vec![vec![None; n_steps]; n_fingers];
-        for t in 0..n_steps {
-            for c in 0..n_fingers {
+        // block_of[t][c]: the block finger c is in at step t.
+        let mut block_of = vec![vec![None; n_fingers]; n_steps];
+        for (t, row) in block_of.iter_mut().enumerate() {
+            for (c, cell) in row.iter_mut().enumerate() {
                 let region = seq.region_at(c, t, d);
                 if region == 0 {
                     open[c] = None;
@@ -97,13 +98,13 @@ impl Layout {
                     }
                 };
                 open[c] = Some(idx);
-                block_of[c][t] = Some(idx);
+                *cell = Some(idx);
             }
         }
         let mut n = 0;
         let mut steps = Vec::with_capacity(n_steps);
         let mut rotations = Vec::with_capacity(n_steps);
-        for t in 0..n_steps {
+        for (t, row) in block_of.iter().enumerate() {
             let rot = *task.trajectory.steps[t]
                 .pose
                 .rotation
@@ -111,8 +112,8 @@ impl Layout {
                 .matrix();
             let start = n;
             let mut slots = StepSlots::default();
-            for c in 0..n_fingers {
-                if let Some(block) = block_of[c][t] {
+            for (c, cell) in row.iter().enumerate() {
+                if let Some(block) = *cell {
                     let region = task.region(blocks[block].region).expect("checked sequence");
                     slots.fingers.push(FingerSlot {
                         finger: c,

@@ -29,7 +29,9 @@ use zstep::SubproblemFailure;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdmmSettings {
-    /// Initial penalty ρ on the torque coupling (default 1e4).
+    /// Initial penalty ρ on the torque coupling (default 1e7: on the five Table II
+    /// primitives with hand-picked sequences, ρ = 1e6 needed 1–5 iterations and ρ = 1e7 1–5,
+    /// four of them in one; see the closing note of the ADMM issue).
     pub rho: f64,
     /// Adapt ρ (default true): as in augmented-Lagrangian methods, ρ grows by `rho_factor`
     /// whenever an iteration fails to shrink the torque residual by the factor `decrease`.
@@ -42,11 +44,12 @@ pub struct AdmmSettings {
     pub decrease: f64,
     /// Factor ρ grows by (default 10).
     pub rho_factor: f64,
-    /// Largest ρ (default 1e7; clarabel failed numerically on the SC task at 1e8).
+    /// Largest ρ (default 1e9; all five primitives still solve at ρ = 1e9).
     pub rho_max: f64,
     /// Iteration limit (default 50).
     pub max_iterations: usize,
-    /// Stop when every step's torque residual ‖G_t‖ is below this [N·m] (default 1e-7).
+    /// Stop when every step's torque residual ‖G_t‖ is below this [N·m] (default 1e-6: a
+    /// steady 1e-6 N·m turns the paper's cube less than 0.2° in 2.4 s, SPEC §2).
     pub torque_tolerance: f64,
     /// … and no location moved more than this in the last iteration [m] (default 1e-5).
     pub location_tolerance: f64,
@@ -64,13 +67,13 @@ pub struct AdmmSettings {
 impl Default for AdmmSettings {
     fn default() -> Self {
         Self {
-            rho: 1e4,
+            rho: 1e7,
             adapt_rho: true,
             decrease: 0.25,
             rho_factor: 10.0,
-            rho_max: 1e7,
+            rho_max: 1e9,
             max_iterations: 50,
-            torque_tolerance: 1e-7,
+            torque_tolerance: 1e-6,
             location_tolerance: 1e-5,
             friction_margin: 0.0,
             min_ground_normal: 0.0,

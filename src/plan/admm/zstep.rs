@@ -18,6 +18,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::Vector3;
+use std::collections::HashMap;
 
 /// How a sub-problem failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -65,8 +66,38 @@ pub(crate) fn torque_rows(
     rows
 }
 
+/// The exact inputs of one step's sub-problem, as bits: steps with equal keys have equal
+/// solutions, so each distinct step is solved once (the static holds of a motion repeat).
+fn step_key(
+    task: &Task,
+    layout: &Layout,
+    levers: &[Vector3<f64>],
+    u: &Vector3<f64>,
+    t: usize,
+) -> Vec<u64> {
+    let s = &layout.steps[t];
+    let mut key = Vec::with_capacity(64);
+    let mut put = |v: &Vector3<f64>| key.extend(v.iter().map(|x| x.to_bits()));
+    let (f, tau) = &task.wrenches[t];
+    put(f);
+    put(tau);
+    put(u);
+    for (slot, r) in s.fingers.iter().zip(levers) {
+        put(r);
+        put(&slot.normal);
+        put(&slot.tangents[0]);
+        put(&slot.tangents[1]);
+    }
+    for g in &s.ground {
+        put(&g.lever);
+        put(&g.sliding.unwrap_or(Vector3::repeat(f64::NAN)));
+    }
+    key.push(s.fingers.len() as u64);
+    key
+}
+
 /// Solves the z-update. `levers[t][k]` is the lever of finger slot k at step t; `u` the scaled
-/// duals; returns the force variables.
+/// duals; returns the force variables of every step.
 pub(crate) fn solve(
     task: &Task,
     layout: &Layout,
@@ -75,87 +106,108 @@ pub(crate) fn solve(
     rho: f64,
     settings: &AdmmSettings,
 ) -> Result<Vec<f64>, SubproblemFailure> {
-    let n = layout.n;
-    let mut p = Triplets::with_capacity(n * 10);
-    let mut q = vec![0.0; n];
+    // Distinct steps and where their variables go in the reduced problem: the step's force
+    // variables, then its 3 torque variables w_t.
+    let mut seen: HashMap<Vec<u64>, usize> = HashMap::new();
+    let mut rep_of = Vec::with_capacity(u.len());
+    let mut unique: Vec<(usize, usize)> = Vec::new(); // (step, offset)
+    let mut n = 0;
+    for t in 0..u.len() {
+        let key = step_key(task, layout, &levers[t], &u[t], t);
+        let k = *seen.entry(key).or_insert_with(|| {
+            unique.push((t, n));
+            n += layout.steps[t].vars.len() + 3;
+            unique.len() - 1
+        });
+        rep_of.push(k);
+    }
+    let mut p = Triplets::with_capacity(n * 2);
+    let q = vec![0.0; n];
     let mu_f = (1.0 - settings.friction_margin) * task.object.mu;
     let mu_g = (1.0 - settings.friction_margin) * task.ground.mu;
-    let (mut zero, mut nonneg, mut soc) = (
-        Triplets::default(),
-        Triplets::default(),
-        Triplets::default(),
-    );
+    let mut zero = Triplets::default();
+    let mut nonneg = Triplets::default();
+    let mut soc = Triplets::default();
     let (mut b_zero, mut b_nonneg, mut b_soc) = (Vec::new(), Vec::new(), Vec::new());
-    for (t, s) in layout.steps.iter().enumerate() {
-        // Objective: force cost and the torque penalty ρ/2‖B z − c‖², c = τ_des − u.
+    for &(t, offset) in &unique {
+        let s = &layout.steps[t];
+        let local = |var: usize| offset + var - s.vars.start;
+        // Force cost: Σ‖f_c‖² (+ a small weight on ground forces).
         for f in &s.fingers {
             for i in 0..3 {
-                p.push(f.var + i, f.var + i, 2.0);
+                p.push(local(f.var) + i, local(f.var) + i, 2.0);
             }
         }
         for g in &s.ground {
             let len = if g.sliding.is_some() { 1 } else { 3 };
             for i in 0..len {
-                p.push(g.var + i, g.var + i, 2.0 * settings.ground_force_weight);
+                let v = local(g.var) + i;
+                p.push(v, v, 2.0 * settings.ground_force_weight);
             }
         }
-        let b = torque_rows(layout, &levers[t], t);
-        let c = task.wrenches[t].1 - u[t];
-        for &(ri, vi, wi) in &b {
-            q[vi] -= rho * wi * c[ri];
-            for &(rj, vj, wj) in &b {
-                if ri == rj {
-                    p.push_upper(vi, vj, rho * wi * wj);
-                }
-            }
+        // Torque penalty through w_t = B_t z − c_t with c_t = τ_des − u_t: ρ/2‖w_t‖², and
+        // s = c_t − (B_t z − w_t) = 0. Keeping P diagonal this way needs about half the
+        // interior-point iterations of ρ BᵀB at large ρ (measured: 12 against 41 at ρ = 1e7).
+        let w = offset + s.vars.len();
+        for i in 0..3 {
+            p.push(w + i, w + i, rho);
         }
+        let row = b_zero.len();
+        for (ri, vi, wi) in torque_rows(layout, &levers[t], t) {
+            zero.push(row + ri, local(vi), wi);
+        }
+        for i in 0..3 {
+            zero.push(row + i, w + i, -1.0);
+        }
+        b_zero.extend((task.wrenches[t].1 - u[t]).iter());
         // Force balance: s = f_des − A z = 0.
-        let base = b_zero.len();
+        let row = b_zero.len();
         for f in &s.fingers {
             for i in 0..3 {
-                zero.push(base + i, f.var + i, 1.0);
+                zero.push(row + i, local(f.var) + i, 1.0);
             }
         }
         for g in &s.ground {
+            let v = local(g.var);
             match g.sliding {
-                Some(dir) => (0..3).for_each(|i| zero.push(base + i, g.var, dir[i])),
-                None => (0..3).for_each(|i| zero.push(base + i, g.var + i, 1.0)),
+                Some(dir) => (0..3).for_each(|i| zero.push(row + i, v, dir[i])),
+                None => (0..3).for_each(|i| zero.push(row + i, v + i, 1.0)),
             }
         }
         b_zero.extend(task.wrenches[t].0.iter());
         // Bounds and floors: s = b − A z ≥ 0.
         for f in &s.fingers {
             for i in 0..3 {
-                nonneg.push(b_nonneg.len(), f.var + i, 1.0);
+                nonneg.push(b_nonneg.len(), local(f.var) + i, 1.0);
                 b_nonneg.push(settings.max_force);
-                nonneg.push(b_nonneg.len(), f.var + i, -1.0);
+                nonneg.push(b_nonneg.len(), local(f.var) + i, -1.0);
                 b_nonneg.push(settings.max_force);
             }
         }
         for g in &s.ground {
-            let normal_var = if g.sliding.is_some() {
-                g.var
-            } else {
-                g.var + 2
-            };
-            nonneg.push(b_nonneg.len(), normal_var, -1.0);
+            // A sticking contact's cone already implies f_z ≥ 0.
+            if g.sliding.is_none() && settings.min_ground_normal == 0.0 {
+                continue;
+            }
+            let normal = local(g.var) + if g.sliding.is_some() { 0 } else { 2 };
+            nonneg.push(b_nonneg.len(), normal, -1.0);
             b_nonneg.push(-settings.min_ground_normal);
         }
-        // Cones: s = −A z ∈ SOC(3), s = (μ f_n, f·t₁, f·t₂).
+        // Cones: s = −A z ∈ SOC(3), s = (μ f_n, f·t₁, f·t₂) with f_n = −n·f.
         for f in &s.fingers {
-            let r = b_soc.len();
+            let (r, v) = (b_soc.len(), local(f.var));
             for i in 0..3 {
-                soc.push(r, f.var + i, mu_f * f.normal[i]);
-                soc.push(r + 1, f.var + i, -f.tangents[0][i]);
-                soc.push(r + 2, f.var + i, -f.tangents[1][i]);
+                soc.push(r, v + i, mu_f * f.normal[i]);
+                soc.push(r + 1, v + i, -f.tangents[0][i]);
+                soc.push(r + 2, v + i, -f.tangents[1][i]);
             }
             b_soc.extend([0.0; 3]);
         }
         for g in s.ground.iter().filter(|g| g.sliding.is_none()) {
-            let r = b_soc.len();
-            soc.push(r, g.var + 2, -mu_g);
-            soc.push(r + 1, g.var, -1.0);
-            soc.push(r + 2, g.var + 1, -1.0);
+            let (r, v) = (b_soc.len(), local(g.var));
+            soc.push(r, v + 2, -mu_g);
+            soc.push(r + 1, v, -1.0);
+            soc.push(r + 2, v + 1, -1.0);
             b_soc.extend([0.0; 3]);
         }
     }
@@ -174,13 +226,20 @@ pub(crate) fn solve(
         cones.push(SupportedConeT::NonnegativeConeT(m1));
     }
     cones.extend((0..m2 / 3).map(|_| SupportedConeT::SecondOrderConeT(3)));
-    solve_conic(
+    let reduced = solve_conic(
         p.into_csc(n, n),
         &q,
         a.into_csc(m0 + m1 + m2, n),
         &b,
         &cones,
-    )
+    )?;
+    // Every step takes the forces of its representative.
+    let mut z = vec![0.0; layout.n];
+    for (s, &k) in layout.steps.iter().zip(&rep_of) {
+        let offset = unique[k].1;
+        z[s.vars.clone()].copy_from_slice(&reduced[offset..offset + s.vars.len()]);
+    }
+    Ok(z)
 }
 
 /// Runs clarabel on min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ K and maps its status.
