@@ -46,6 +46,8 @@ pub struct AdmmSettings {
     pub rho_factor: f64,
     /// Largest ρ (default 1e9; all five primitives still solve at ρ = 1e9).
     pub rho_max: f64,
+    /// Iterations at the largest ρ without enough decrease before giving up (default 3).
+    pub stall_iterations: usize,
     /// Iteration limit (default 50).
     pub max_iterations: usize,
     /// Stop when every step's torque residual ‖G_t‖ is below this [N·m] (default 1e-6: a
@@ -59,6 +61,9 @@ pub struct AdmmSettings {
     pub min_ground_normal: f64,
     /// Bound on every component of a finger force [N] (default 10).
     pub max_force: f64,
+    /// Gap and feasibility tolerance of every clarabel solve (default 1e-8, clarabel's own;
+    /// 1e-10 measured 2–4 times slower for no change in D on the primitives).
+    pub solver_tolerance: f64,
     /// Weight of ‖f_e‖² for ground forces, which cost 4 leaves free; a small value makes the
     /// z-update strictly convex (default 1e-4).
     pub ground_force_weight: f64,
@@ -72,12 +77,14 @@ impl Default for AdmmSettings {
             decrease: 0.25,
             rho_factor: 10.0,
             rho_max: 1e9,
+            stall_iterations: 3,
             max_iterations: 50,
             torque_tolerance: 1e-6,
             location_tolerance: 1e-5,
             friction_margin: 0.0,
             min_ground_normal: 0.0,
             max_force: 10.0,
+            solver_tolerance: 1e-8,
             ground_force_weight: 1e-4,
         }
     }
@@ -108,6 +115,9 @@ impl AdmmSettings {
             self.rho_max >= self.rho,
             "must be at least rho",
         )?;
+        if self.stall_iterations == 0 {
+            return Err(("stall_iterations".into(), "must be at least 1".into()));
+        }
         if self.max_iterations == 0 {
             return Err(("max_iterations".into(), "must be at least 1".into()));
         }
@@ -130,6 +140,13 @@ impl AdmmSettings {
             self.max_force > 0.0,
             "must be positive",
         )?;
+        let tol = self.solver_tolerance;
+        check(
+            "solver_tolerance",
+            tol,
+            tol > 0.0 && tol < 1e-2,
+            "must be in (0, 0.01)",
+        )?;
         let w = self.ground_force_weight;
         check("ground_force_weight", w, w >= 0.0, "must not be negative")?;
         Ok(())
@@ -148,6 +165,9 @@ pub enum AdmmStatus {
     Infeasible,
     /// The conic solver failed or produced non-finite numbers.
     NumericalFailure,
+    /// The torque residual stopped shrinking at the largest ρ (`stall_iterations` in a row):
+    /// no locations and forces the sequence allows balance the torque.
+    Stalled,
 }
 
 /// State carried from one solve to another of a similar sequence.
@@ -231,6 +251,7 @@ pub fn solve(
     let mut status = AdmmStatus::IterationLimit;
     let mut trace = Vec::new();
     let mut previous = f64::INFINITY;
+    let mut stalled = 0;
     for _ in 0..settings.max_iterations {
         let levers = levers(task, &layout, &x);
         z = match zstep::solve(task, &layout, &levers, &u, rho, settings) {
@@ -240,7 +261,7 @@ pub fn solve(
                 break;
             }
         };
-        let x_new = match xstep::solve(task, &layout, &z, &u, rho) {
+        let x_new = match xstep::solve(task, &layout, &z, &u, rho, settings.solver_tolerance) {
             Ok(x) => x,
             Err(f) => {
                 status = failure(f);
@@ -279,7 +300,17 @@ pub fn solve(
             status = AdmmStatus::Converged;
             break;
         }
-        if settings.adapt_rho && worst > settings.decrease * previous {
+        let slow = worst > settings.decrease * previous;
+        stalled = if slow && rho >= settings.rho_max {
+            stalled + 1
+        } else {
+            0
+        };
+        if stalled >= settings.stall_iterations {
+            status = AdmmStatus::Stalled;
+            break;
+        }
+        if settings.adapt_rho && slow {
             let new_rho = (rho * settings.rho_factor).min(settings.rho_max);
             for ut in u.iter_mut() {
                 *ut *= rho / new_rho;
@@ -393,5 +424,71 @@ fn assemble(
         rho,
         warm,
         trace,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Property test: for random locations and forces, the torque the ADMM's own matrices give
+    //! (the z-update's B_t z and the x-update's Σ K uv + g₀) equals Σ r × f computed directly
+    //! from the region geometry and the pose.
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn torque_maps_equal_direct_cross_products() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for (name, text) in [
+            ("SC", "3,0 3,2 3,2 3,2 3,2 3,2"),
+            ("P", "1,0 1,5 1,5 1,5 1,5 1,5"),
+            ("R", "0,0 1,0 1,2 1,2 1,2 1,2"),
+        ] {
+            let task = Task::load(&dir.join(format!("scenarios/primitives/{name}.toml"))).unwrap();
+            let seq = ContactSequence::parse(text, 2).unwrap();
+            let layout = Layout::new(&task, &seq);
+            for _ in 0..20 {
+                let x: Vec<Point2<f64>> = layout
+                    .blocks
+                    .iter()
+                    .map(|_| Point2::new(rng.gen_range(-0.04..0.04), rng.gen_range(-0.04..0.04)))
+                    .collect();
+                let z: Vec<f64> = (0..layout.n).map(|_| rng.gen_range(-5.0..5.0)).collect();
+                let levers = levers(&task, &layout, &x);
+                for t in 0..layout.steps.len() {
+                    // Direct: r = R_t (c + t₁u + t₂v) from the raw region data.
+                    let pose = &task.trajectory.steps[t].pose;
+                    let s = &layout.steps[t];
+                    let mut direct = -task.wrenches[t].1;
+                    for f in &s.fingers {
+                        let b = &layout.blocks[f.block];
+                        let region = &task.regions[b.region - 1];
+                        let p = region.center.coords
+                            + region.tangents[0] * x[f.block].x
+                            + region.tangents[1] * x[f.block].y;
+                        let force = Vector3::new(z[f.var], z[f.var + 1], z[f.var + 2]);
+                        direct += (pose.rotation * p).cross(&force);
+                    }
+                    for g in &s.ground {
+                        let force = match g.sliding {
+                            Some(d) => d * z[g.var],
+                            None => Vector3::new(z[g.var], z[g.var + 1], z[g.var + 2]),
+                        };
+                        direct += g.lever.cross(&force);
+                    }
+                    // z-update matrix.
+                    let mut bz = -task.wrenches[t].1;
+                    for (row, var, coeff) in zstep::torque_rows(&layout, &levers[t], t) {
+                        bz[row] += coeff * z[var];
+                    }
+                    // x-update affine map.
+                    let (terms, g0) = xstep::affine_torque(&task, &layout, &z, t);
+                    let kx = terms.iter().fold(g0, |acc, (b, k)| acc + k * x[*b].coords);
+                    let scale = 1.0 + direct.norm();
+                    assert!((bz - direct).norm() < 1e-12 * scale, "{name} t={t}: B z");
+                    assert!((kx - direct).norm() < 1e-12 * scale, "{name} t={t}: K x");
+                }
+            }
+        }
     }
 }

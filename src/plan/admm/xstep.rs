@@ -12,7 +12,7 @@
 
 use super::csc::Triplets;
 use super::layout::Layout;
-use super::zstep::{SubproblemFailure, solve_conic};
+use super::zstep::{Conic, SubproblemFailure, solve_conic};
 use crate::task::Task;
 use clarabel::solver::SupportedConeT;
 use nalgebra::{Matrix3x2, Point2, Vector3};
@@ -47,6 +47,7 @@ pub(crate) fn solve(
     z: &[f64],
     u: &[Vector3<f64>],
     rho: f64,
+    tolerance: f64,
 ) -> Result<Vec<Point2<f64>>, SubproblemFailure> {
     let nb = layout.blocks.len();
     if nb == 0 {
@@ -93,13 +94,14 @@ pub(crate) fn solve(
         }
     }
     let cones = [SupportedConeT::NonnegativeConeT(bvec.len())];
-    let x = solve_conic(
-        p.into_csc(n, n),
-        &q,
-        a.into_csc(bvec.len(), n),
-        &bvec,
-        &cones,
-    )?;
+    let problem = Conic {
+        p: p.into_csc(n, n),
+        q: &q,
+        a: a.into_csc(bvec.len(), n),
+        b: &bvec,
+        cones: &cones,
+    };
+    let x = solve_conic(problem, tolerance)?;
     Ok((0..nb)
         .map(|b| {
             let region = task

@@ -226,13 +226,14 @@ pub(crate) fn solve(
         cones.push(SupportedConeT::NonnegativeConeT(m1));
     }
     cones.extend((0..m2 / 3).map(|_| SupportedConeT::SecondOrderConeT(3)));
-    let reduced = solve_conic(
-        p.into_csc(n, n),
-        &q,
-        a.into_csc(m0 + m1 + m2, n),
-        &b,
-        &cones,
-    )?;
+    let problem = Conic {
+        p: p.into_csc(n, n),
+        q: &q,
+        a: a.into_csc(m0 + m1 + m2, n),
+        b: &b,
+        cones: &cones,
+    };
+    let reduced = solve_conic(problem, settings.solver_tolerance)?;
     // Every step takes the forces of its representative.
     let mut z = vec![0.0; layout.n];
     for (s, &k) in layout.steps.iter().zip(&rep_of) {
@@ -242,16 +243,24 @@ pub(crate) fn solve(
     Ok(z)
 }
 
-/// Runs clarabel on min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ K and maps its status.
-pub(crate) fn solve_conic(
-    p: clarabel::algebra::CscMatrix<f64>,
-    q: &[f64],
-    a: clarabel::algebra::CscMatrix<f64>,
-    b: &[f64],
-    cones: &[SupportedConeT<f64>],
-) -> Result<Vec<f64>, SubproblemFailure> {
+/// A conic problem min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ K, in clarabel's terms.
+pub(crate) struct Conic<'a> {
+    /// Upper triangle of P.
+    pub p: clarabel::algebra::CscMatrix<f64>,
+    pub q: &'a [f64],
+    pub a: clarabel::algebra::CscMatrix<f64>,
+    pub b: &'a [f64],
+    pub cones: &'a [SupportedConeT<f64>],
+}
+
+/// Runs clarabel with gap and feasibility tolerance `tolerance` and maps its status.
+pub(crate) fn solve_conic(c: Conic, tolerance: f64) -> Result<Vec<f64>, SubproblemFailure> {
+    let Conic { p, q, a, b, cones } = c;
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
+        .tol_gap_abs(tolerance)
+        .tol_gap_rel(tolerance)
+        .tol_feas(tolerance)
         .build()
         .map_err(|_| SubproblemFailure::Numerical)?;
     let mut solver = DefaultSolver::new(&p, q, &a, b, cones, settings)
@@ -266,5 +275,205 @@ pub(crate) fn solve_conic(
             Err(SubproblemFailure::Infeasible)
         }
         _ => Err(SubproblemFailure::Numerical),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The z-update against a second formulation of the same QP: every step solved on its
+    //! own, the torque penalty written as ρ/2‖Bz − c‖² = ½zᵀ(ρBᵀB)z − ρcᵀBz (no auxiliary
+    //! variables, no merging of equal steps), constraints assembled from dense per-step rows.
+    use super::*;
+    use crate::plan::sequence::ContactSequence;
+    use nalgebra::{DMatrix, Point2};
+    use rand::{Rng, SeedableRng};
+
+    fn dense_to_csc(m: &DMatrix<f64>, upper: bool) -> clarabel::algebra::CscMatrix<f64> {
+        let mut t = Triplets::default();
+        for c in 0..m.ncols() {
+            for r in 0..m.nrows() {
+                if !upper || r <= c {
+                    t.push(r, c, m[(r, c)]);
+                }
+            }
+        }
+        t.into_csc(m.nrows(), m.ncols())
+    }
+
+    /// One step by the second formulation; returns the step's variables and a function
+    /// giving the step's objective for any variables.
+    fn solve_step(
+        task: &Task,
+        layout: &Layout,
+        levers: &[Vector3<f64>],
+        u: &Vector3<f64>,
+        rho: f64,
+        settings: &AdmmSettings,
+        t: usize,
+    ) -> (Vec<f64>, impl Fn(&[f64]) -> f64) {
+        let s = &layout.steps[t];
+        let n = s.vars.len();
+        let at = |v: usize| v - s.vars.start;
+        // Force and torque maps: Σf = F z, torque = B z.
+        let mut fmap = DMatrix::zeros(3, n);
+        let mut bmap = DMatrix::zeros(3, n);
+        let mut weight = vec![2.0 * settings.ground_force_weight; n];
+        for (f, r) in s.fingers.iter().zip(levers) {
+            let k = r.cross_matrix();
+            for i in 0..3 {
+                weight[at(f.var) + i] = 2.0;
+                fmap[(i, at(f.var) + i)] = 1.0;
+                for j in 0..3 {
+                    bmap[(i, at(f.var) + j)] = k[(i, j)];
+                }
+            }
+        }
+        for g in &s.ground {
+            let k = g.lever.cross_matrix();
+            let cols: Vec<(usize, Vector3<f64>)> = match g.sliding {
+                Some(d) => vec![(at(g.var), d)],
+                None => (0..3)
+                    .map(|j| (at(g.var) + j, Vector3::ith(j, 1.0)))
+                    .collect(),
+            };
+            for (col, dir) in cols {
+                let torque = k * dir;
+                for i in 0..3 {
+                    fmap[(i, col)] = dir[i];
+                    bmap[(i, col)] = torque[i];
+                }
+            }
+        }
+        let c = task.wrenches[t].1 - u;
+        let p = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(weight))
+            + bmap.transpose() * &bmap * rho;
+        let q = -(bmap.transpose() * c) * rho;
+        // Rows: balance (zero cone), finger bounds and sliding floors (nonneg), cones.
+        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+        for i in 0..3 {
+            rows.push((fmap.row(i).iter().copied().collect(), task.wrenches[t].0[i]));
+        }
+        let mut nonneg: Vec<(Vec<f64>, f64)> = Vec::new();
+        let mut cones: Vec<(Vec<f64>, f64)> = Vec::new();
+        let unit = |j: usize, x: f64| {
+            let mut r = vec![0.0; n];
+            r[j] = x;
+            r
+        };
+        let mu = task.object.mu;
+        for f in &s.fingers {
+            for i in 0..3 {
+                nonneg.push((unit(at(f.var) + i, 1.0), settings.max_force));
+                nonneg.push((unit(at(f.var) + i, -1.0), settings.max_force));
+            }
+            let mut row = |dir: Vector3<f64>| {
+                let mut r = vec![0.0; n];
+                for i in 0..3 {
+                    r[at(f.var) + i] = -dir[i];
+                }
+                cones.push((r, 0.0));
+            };
+            row(-f.normal * mu);
+            row(f.tangents[0]);
+            row(f.tangents[1]);
+        }
+        for g in &s.ground {
+            match g.sliding {
+                Some(_) => nonneg.push((unit(at(g.var), -1.0), 0.0)),
+                None => {
+                    cones.push((unit(at(g.var) + 2, -task.ground.mu), 0.0));
+                    cones.push((unit(at(g.var), -1.0), 0.0));
+                    cones.push((unit(at(g.var) + 1, -1.0), 0.0));
+                }
+            }
+        }
+        let (m0, m1, m2) = (rows.len(), nonneg.len(), cones.len());
+        rows.extend(nonneg);
+        rows.extend(cones);
+        let a = DMatrix::from_fn(rows.len(), n, |r, c| rows[r].0[c]);
+        let b: Vec<f64> = rows.iter().map(|r| r.1).collect();
+        let mut k = vec![SupportedConeT::ZeroConeT(m0)];
+        if m1 > 0 {
+            k.push(SupportedConeT::NonnegativeConeT(m1));
+        }
+        k.extend((0..m2 / 3).map(|_| SupportedConeT::SecondOrderConeT(3)));
+        let qv: Vec<f64> = q.iter().copied().collect();
+        let problem = Conic {
+            p: dense_to_csc(&p, true),
+            q: &qv,
+            a: dense_to_csc(&a, false),
+            b: &b,
+            cones: &k,
+        };
+        let z = solve_conic(problem, settings.solver_tolerance).unwrap();
+        let objective = move |z: &[f64]| {
+            let z = nalgebra::DVector::from_column_slice(z);
+            0.5 * z.dot(&(&p * &z)) + q.dot(&z)
+        };
+        (z, objective)
+    }
+
+    #[test]
+    fn batched_update_matches_per_step_solves_on_random_instances() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let cases = [
+            ("S", "3,0 3,0 3,0 3,0 3,0 3,0"),
+            ("R", "1,2 1,2 1,2 1,2 1,2 1,2"),
+            ("P", "1,0 1,0 1,5 1,5 1,5 1,5"),
+            ("L", "3,4 3,4 3,4 3,4 3,4 3,4"),
+        ];
+        // Both solves to a tighter tolerance than the default 1e-8, so that the comparison
+        // measures the formulations rather than where the interior point stopped.
+        let settings = AdmmSettings {
+            solver_tolerance: 1e-11,
+            ..AdmmSettings::default()
+        };
+        for (name, text) in cases {
+            let path = dir.join(format!("scenarios/primitives/{name}.toml"));
+            let task = Task::load(&path).unwrap();
+            let seq = ContactSequence::parse(text, 2).unwrap();
+            let layout = Layout::new(&task, &seq);
+            for _ in 0..3 {
+                // Random locations in the regions, random duals, random ρ.
+                let x: Vec<Point2<f64>> = layout
+                    .blocks
+                    .iter()
+                    .map(|_| Point2::new(rng.gen_range(-0.04..0.04), rng.gen_range(-0.04..0.04)))
+                    .collect();
+                let u: Vec<Vector3<f64>> = (0..task.trajectory.len())
+                    .map(|_| Vector3::from_fn(|_, _| rng.gen_range(-1e-3..1e-3)))
+                    .collect();
+                let rho = 10f64.powf(rng.gen_range(2.0..5.0));
+                let levers: Vec<Vec<Vector3<f64>>> = (0..layout.steps.len())
+                    .map(|t| {
+                        layout.steps[t]
+                            .fingers
+                            .iter()
+                            .map(|f| layout.lever(&task, f.block, &x[f.block], t))
+                            .collect()
+                    })
+                    .collect();
+                let z = solve(&task, &layout, &levers, &u, rho, &settings).unwrap();
+                for t in 0..layout.steps.len() {
+                    let (zt, objective) =
+                        solve_step(&task, &layout, &levers[t], &u[t], rho, &settings, t);
+                    let s = &layout.steps[t];
+                    // Both reach the same optimal value. The batched gap of 1e-11 is shared by
+                    // all steps of the batch, so one step may be off by a few 1e-10.
+                    let (ja, jb) = (objective(&z[s.vars.clone()]), objective(&zt));
+                    assert!(
+                        (ja - jb).abs() <= 1e-8 * (1.0 + ja.abs()),
+                        "{name} step {t}: objective {ja} vs {jb}"
+                    );
+                    // Forces agree to the accuracy that gap allows: the objective's curvature
+                    // is as low as the 1e-4 ground weight, so √(1e-8 / 1e-4) = 1e-2 N at
+                    // worst in ground forces; finger forces (curvature 2) much closer.
+                    for (a, b) in z[s.vars.clone()].iter().zip(&zt) {
+                        assert!((a - b).abs() < 1e-3, "{name} step {t}: {a} vs {b}");
+                    }
+                }
+            }
+        }
     }
 }
