@@ -455,10 +455,9 @@ mod tests {
                     .collect();
                 let z: Vec<f64> = (0..layout.n).map(|_| rng.gen_range(-5.0..5.0)).collect();
                 let levers = levers(&task, &layout, &x);
-                for t in 0..layout.steps.len() {
+                for (t, (s, step_levers)) in layout.steps.iter().zip(&levers).enumerate() {
                     // Direct: r = R_t (c + t₁u + t₂v) from the raw region data.
                     let pose = &task.trajectory.steps[t].pose;
-                    let s = &layout.steps[t];
                     let mut direct = -task.wrenches[t].1;
                     for f in &s.fingers {
                         let b = &layout.blocks[f.block];
@@ -478,7 +477,7 @@ mod tests {
                     }
                     // z-update matrix.
                     let mut bz = -task.wrenches[t].1;
-                    for (row, var, coeff) in zstep::torque_rows(&layout, &levers[t], t) {
+                    for (row, var, coeff) in zstep::torque_rows(&layout, step_levers, t) {
                         bz[row] += coeff * z[var];
                     }
                     // x-update affine map.
