@@ -5,6 +5,8 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use dexplan::inspect::InspectReport;
 use dexplan::plan::contact_plan::evaluate;
+use dexplan::plan::mcts::{MctsSettings, SearchOutcome, plan};
+use dexplan::plan::policy::Uniform;
 use dexplan::plan::sequence::ContactSequence;
 use dexplan::scenario::Suite;
 use dexplan::task::Task;
@@ -48,6 +50,52 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Search for a feasible contact sequence with PVMCTS and print the plan found.
+    Plan {
+        /// Scenario file.
+        scenario: PathBuf,
+        #[command(flatten)]
+        search: SearchArgs,
+        /// Print the outcome (status, statistics, times, plan) as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Write the plan file (dexplan.plan/1) of the best plan here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// Overrides of the scenario's `[planner.mcts]` settings.
+#[derive(clap::Args)]
+struct SearchArgs {
+    /// Seed of the search (default: the scenario's, 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Evaluation budget (default: the scenario's, 50).
+    #[arg(long)]
+    budget: Option<usize>,
+    /// Evaluations run in parallel (default: the scenario's, 1).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+impl SearchArgs {
+    /// The task's search settings with these overrides, validated.
+    fn settings(&self, task: &Task) -> Result<MctsSettings> {
+        let mut s = task.planner.mcts.clone();
+        if let Some(seed) = self.seed {
+            s.seed = seed;
+        }
+        if let Some(b) = self.budget {
+            s.budget = b;
+        }
+        if let Some(t) = self.threads {
+            s.threads = t;
+        }
+        s.validate()
+            .map_err(|(field, reason)| anyhow::anyhow!("--{field}: {reason}"))?;
+        Ok(s)
+    }
 }
 
 /// Expands suite files into their scenarios; plain scenario files pass through.
@@ -107,8 +155,7 @@ fn run(cli: Cli) -> Result<()> {
                 .with_context(|| format!("--sequence {sequence:?}"))?;
             let plan = evaluate(&task, &seq)?;
             if let Some(path) = &out {
-                std::fs::write(path, serde_json::to_string_pretty(&plan)?)
-                    .with_context(|| format!("{}: cannot write the plan", path.display()))?;
+                write_plan(path, &plan)?;
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&plan)?);
@@ -138,6 +185,67 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
         }
+        Command::Plan {
+            scenario,
+            search,
+            json,
+            out,
+        } => {
+            let task = Task::load(&scenario)?;
+            let settings = search.settings(&task)?;
+            let outcome = plan(&task, &Uniform, &settings);
+            if let (Some(path), Some(p)) = (&out, &outcome.plan) {
+                write_plan(path, p)?;
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&outcome)?);
+            } else {
+                print_outcome(&task, &outcome, out.as_deref());
+            }
+        }
     }
     Ok(())
+}
+
+fn write_plan(path: &Path, plan: &dexplan::plan::contact_plan::ContactPlan) -> Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(plan)?)
+        .with_context(|| format!("{}: cannot write the plan", path.display()))
+}
+
+fn print_outcome(task: &Task, o: &SearchOutcome, out: Option<&Path>) {
+    let t = &o.times;
+    println!(
+        "{}: {:?} after {} evaluations in {:.1} ms (IK {:.1} ms, evaluation {:.1} ms, search {:.1} ms)",
+        task.name,
+        o.status,
+        o.evaluations,
+        t.total * 1e3,
+        t.ik * 1e3,
+        t.evaluation * 1e3,
+        t.search * 1e3
+    );
+    let s = &o.stats;
+    println!(
+        "  tree: {} nodes, {} expanded, {} dead ends, {} memo hits; legal actions per node {:.1} on average, {} at most",
+        s.nodes, s.expanded, s.dead_ends, s.memo_hits, s.legal_actions_mean, s.legal_actions_max
+    );
+    if let Some(p) = &o.plan {
+        let e = &p.evaluation;
+        println!(
+            "  {} plan: {} | error {:.3} cm, {:.3} deg, D = {:.5}, reward {:.4}",
+            if e.feasible {
+                "feasible"
+            } else {
+                "best (infeasible)"
+            },
+            p.contact_sequence().to_text(),
+            e.error_cm,
+            e.error_deg,
+            e.distance,
+            e.reward
+        );
+        if let Some(path) = out {
+            println!("  plan written to {}", path.display());
+        }
+    }
 }

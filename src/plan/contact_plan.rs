@@ -252,7 +252,7 @@ pub fn evaluate(task: &Task, seq: &ContactSequence) -> Result<ContactPlan, Seque
     let d = traj.timing.mode_steps;
     let solved = matches!(
         sol.status,
-        AdmmStatus::Converged | AdmmStatus::IterationLimit
+        AdmmStatus::Converged | AdmmStatus::Feasible | AdmmStatus::IterationLimit
     );
     // The wrench the solution applies, by direct sums of the per-contact forces.
     let mut wrenches = Vec::with_capacity(n);

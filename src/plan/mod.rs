@@ -3,6 +3,9 @@
 pub mod admm;
 pub mod contact_plan;
 pub mod evaluate;
+pub mod mcts;
+pub mod modes;
+pub mod policy;
 pub mod reach;
 pub mod sequence;
 
@@ -20,6 +23,8 @@ pub struct PlannerSettings {
     pub score: ScoreSettings,
     /// The contact optimisation.
     pub admm: admm::AdmmSettings,
+    /// The contact search.
+    pub mcts: mcts::MctsSettings,
 }
 
 /// `[planner.ik]`: the IK of the kinematic-feasibility heuristic.
@@ -64,7 +69,10 @@ impl PlannerSettings {
         positive("score.threshold", self.score.threshold)?;
         self.admm
             .validate()
-            .map_err(|(field, reason)| (format!("admm.{field}"), reason))
+            .map_err(|(field, reason)| (format!("admm.{field}"), reason))?;
+        self.mcts
+            .validate()
+            .map_err(|(field, reason)| (format!("mcts.{field}"), reason))
     }
 
     /// The IK settings these values give.

@@ -48,6 +48,12 @@ pub struct AdmmSettings {
     pub rho_max: f64,
     /// Iterations at the largest ρ without enough decrease before giving up (default 3).
     pub stall_iterations: usize,
+    /// Stop at the first iterate whose torque residual is within tolerance even if the
+    /// locations are still moving (default true): the search needs feasibility, not the
+    /// cheapest locations, and with ρ large the locations settle slowly (measured on the
+    /// rotating task, a finger pair −x/top: torque within 1e-6 N·m after 4 iterations, the
+    /// locations still moving 0.5 mm per iteration after 8).
+    pub stop_when_feasible: bool,
     /// Iteration limit (default 50).
     pub max_iterations: usize,
     /// Stop when every step's torque residual ‖G_t‖ is below this [N·m] (default 1e-6: a
@@ -78,6 +84,7 @@ impl Default for AdmmSettings {
             rho_factor: 10.0,
             rho_max: 1e9,
             stall_iterations: 3,
+            stop_when_feasible: true,
             max_iterations: 50,
             torque_tolerance: 1e-6,
             location_tolerance: 1e-5,
@@ -159,6 +166,9 @@ impl AdmmSettings {
 pub enum AdmmStatus {
     /// Torque residual and location change below tolerance.
     Converged,
+    /// Torque residual below tolerance while the locations still move (only with
+    /// `stop_when_feasible`): a valid plan, not yet the cheapest one.
+    Feasible,
     /// Stopped at the iteration limit.
     IterationLimit,
     /// A sub-problem has no solution (e.g. the forces cannot balance gravity).
@@ -296,11 +306,18 @@ pub fn solve(
             location_change: dx,
             rho,
         });
-        if worst <= settings.torque_tolerance && dx <= settings.location_tolerance {
-            status = AdmmStatus::Converged;
-            break;
+        if worst <= settings.torque_tolerance {
+            if dx <= settings.location_tolerance {
+                status = AdmmStatus::Converged;
+                break;
+            }
+            if settings.stop_when_feasible {
+                status = AdmmStatus::Feasible;
+                break;
+            }
         }
-        let slow = worst > settings.decrease * previous;
+        // ρ grows (and a stall is counted) only while the torque is not yet balanced.
+        let slow = worst > settings.torque_tolerance && worst > settings.decrease * previous;
         stalled = if slow && rho >= settings.rho_max {
             stalled + 1
         } else {

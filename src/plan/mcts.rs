@@ -1,0 +1,610 @@
+//! PVMCTS (paper III-A, SPEC §4): a tree over contact-mode sequences, PUCT selection guided by
+//! a [`PolicyValue`], leaves valued by max(value, reward of a rollout), a memo so no sequence
+//! is evaluated twice, and a stop at the first feasible sequence or the evaluation budget.
+//!
+//! Each round selects up to `threads` leaves (virtual loss keeps them apart), evaluates their
+//! sequences in parallel, then backs the values up in selection order, so a run is
+//! reproducible for a given seed and thread count, and with one thread it is the plain
+//! sequential search.
+
+use crate::plan::contact_plan::{ContactPlan, evaluate};
+use crate::plan::modes::{Mode, ModeRules};
+use crate::plan::policy::{PolicyInput, PolicyValue};
+use crate::plan::reach::Reachability;
+use crate::plan::sequence::ContactSequence;
+use crate::task::Task;
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::{HashMap, HashSet};
+use std::time::Instant;
+
+/// Search settings, the `[planner.mcts]` table of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MctsSettings {
+    /// Exploration constant c of PUCT (default 0.5).
+    pub c_puct: f64,
+    /// Evaluations before giving up (default 50, paper IV-D).
+    pub budget: usize,
+    /// Seed of the tie-breaking and rollout sampling (default 0).
+    pub seed: u64,
+    /// Evaluations run in parallel per round (default 1).
+    pub threads: usize,
+    /// Steps h between the two poses of the intermediate goal λ_n (default 8 = one mode).
+    pub goal_horizon: usize,
+    /// Visits added along a selected path until its value is backed up (default 1).
+    pub virtual_loss: f64,
+    /// Nodes a rollout may visit while backtracking out of dead ends (default 10000).
+    pub rollout_node_limit: usize,
+}
+
+impl Default for MctsSettings {
+    fn default() -> Self {
+        Self {
+            c_puct: 0.5,
+            budget: 50,
+            seed: 0,
+            threads: 1,
+            goal_horizon: 8,
+            virtual_loss: 1.0,
+            rollout_node_limit: 10_000,
+        }
+    }
+}
+
+impl MctsSettings {
+    /// Checks every value; on failure returns the field and why.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if !(self.c_puct.is_finite() && self.c_puct >= 0.0) {
+            return Err((
+                "c_puct".into(),
+                format!("{}: must not be negative", self.c_puct),
+            ));
+        }
+        if self.budget == 0 {
+            return Err(("budget".into(), "must be at least 1".into()));
+        }
+        if self.threads == 0 {
+            return Err(("threads".into(), "must be at least 1".into()));
+        }
+        if !(self.virtual_loss.is_finite() && self.virtual_loss >= 0.0) {
+            return Err(("virtual_loss".into(), "must not be negative".into()));
+        }
+        if self.rollout_node_limit == 0 {
+            return Err(("rollout_node_limit".into(), "must be at least 1".into()));
+        }
+        Ok(())
+    }
+}
+
+/// How a search ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchStatus {
+    /// A feasible sequence (D ≤ D_th) was found.
+    Found,
+    /// The evaluation budget ran out first.
+    BudgetExhausted,
+    /// Every legal sequence was evaluated (or none exists) and none is feasible.
+    NoLegalSequence,
+}
+
+/// Where the time went [s].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SearchTimes {
+    /// Whole search.
+    pub total: f64,
+    /// Reachability IK (once per task).
+    pub ik: f64,
+    /// Evaluations (ADMM + integration), wall time of the parallel rounds.
+    pub evaluation: f64,
+    /// Everything else: selection, expansion, policy, rollouts.
+    pub search: f64,
+}
+
+/// Tree statistics.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SearchStats {
+    /// Nodes in the tree.
+    pub nodes: usize,
+    /// Nodes expanded.
+    pub expanded: usize,
+    /// Expanded non-terminal nodes with no legal action.
+    pub dead_ends: usize,
+    /// Rollout or terminal sequences answered from the memo.
+    pub memo_hits: usize,
+    /// Mean number of legal actions of the expanded nodes.
+    pub legal_actions_mean: f64,
+    /// Largest number of legal actions of a node.
+    pub legal_actions_max: usize,
+    /// Mean number of legal actions of the expanded nodes at each depth n.
+    pub legal_actions_by_depth: Vec<f64>,
+}
+
+/// The outcome of a search.
+#[derive(Debug, Clone, Serialize)]
+pub struct SearchOutcome {
+    /// How it ended.
+    pub status: SearchStatus,
+    /// The first feasible plan, or else the evaluated plan with the smallest D.
+    pub plan: Option<ContactPlan>,
+    /// Evaluations used.
+    pub evaluations: usize,
+    /// Time split.
+    pub times: SearchTimes,
+    /// Tree statistics.
+    pub stats: SearchStats,
+    /// Every evaluated sequence with its reward, in evaluation order.
+    pub evaluated: Vec<(ContactSequence, f64)>,
+}
+
+#[derive(Debug, Clone)]
+struct Node {
+    parent: Option<usize>,
+    /// Action taken from the parent (index into the rules' modes).
+    action: usize,
+    depth: usize,
+    prior: f64,
+    visits: f64,
+    value_sum: f64,
+    children: Vec<usize>,
+    expanded: bool,
+    exhausted: bool,
+}
+
+/// What one selected leaf needs.
+enum Job {
+    /// A value already known (memo, dead end, or a rollout that found no completion).
+    Known(f64),
+    /// The value of a sequence another leaf of the same round evaluates, at least `floor`.
+    Pending { sequence: Vec<Mode>, floor: f64 },
+    /// Evaluate this sequence; the leaf's value is max(`floor`, reward).
+    Evaluate {
+        sequence: ContactSequence,
+        floor: f64,
+    },
+}
+
+/// The search over one task.
+pub struct Search<'a> {
+    task: &'a Task,
+    policy: &'a dyn PolicyValue,
+    settings: MctsSettings,
+    rules: ModeRules,
+    nodes: Vec<Node>,
+    memo: HashMap<Vec<Mode>, f64>,
+    /// Sequences sent for evaluation in the current round.
+    pending: HashSet<Vec<Mode>>,
+    rng: ChaCha8Rng,
+    stats: SearchStats,
+    legal_sums: Vec<(f64, usize)>,
+    ik_time: f64,
+}
+
+impl<'a> Search<'a> {
+    /// Prepares a search: computes the reachability table (every IK query once) and the rules.
+    pub fn new(task: &'a Task, policy: &'a dyn PolicyValue, settings: MctsSettings) -> Self {
+        let t0 = Instant::now();
+        let reach = Reachability::compute(task);
+        let rules = ModeRules::new(task, &reach);
+        let ik_time = t0.elapsed().as_secs_f64();
+        let depth = rules.depth();
+        Self {
+            task,
+            policy,
+            rng: ChaCha8Rng::seed_from_u64(settings.seed),
+            settings,
+            rules,
+            nodes: vec![Node {
+                parent: None,
+                action: usize::MAX,
+                depth: 0,
+                prior: 1.0,
+                visits: 0.0,
+                value_sum: 0.0,
+                children: Vec::new(),
+                expanded: false,
+                exhausted: false,
+            }],
+            memo: HashMap::new(),
+            pending: HashSet::new(),
+            stats: SearchStats::default(),
+            legal_sums: vec![(0.0, 0); depth + 1],
+            ik_time,
+        }
+    }
+
+    /// The mode-rules of the task (legal actions).
+    pub fn rules(&self) -> &ModeRules {
+        &self.rules
+    }
+
+    /// The modes on the path from the root to `node`.
+    fn modes_of(&self, mut node: usize) -> Vec<Mode> {
+        let mut out = Vec::new();
+        while let Some(p) = self.nodes[node].parent {
+            out.push(self.rules.modes[self.nodes[node].action].clone());
+            node = p;
+        }
+        out.reverse();
+        out
+    }
+
+    /// PUCT score of a child: Q + c·P·√(ΣN)/(1 + N).
+    fn puct(&self, parent: usize, child: usize) -> f64 {
+        let n = &self.nodes[child];
+        let q = if n.visits > 0.0 {
+            n.value_sum / n.visits
+        } else {
+            0.0
+        };
+        let total = self.nodes[parent].visits.max(0.0);
+        q + self.settings.c_puct * n.prior * total.sqrt() / (1.0 + n.visits)
+    }
+
+    /// The child with the best PUCT score among those not exhausted; ties broken at random.
+    fn best_child(&mut self, node: usize) -> Option<usize> {
+        let mut best: Vec<usize> = Vec::new();
+        let mut best_score = f64::NEG_INFINITY;
+        for &c in &self.nodes[node].children {
+            if self.nodes[c].exhausted {
+                continue;
+            }
+            let s = self.puct(node, c);
+            if s > best_score + 1e-12 {
+                best_score = s;
+                best.clear();
+                best.push(c);
+            } else if (s - best_score).abs() <= 1e-12 {
+                best.push(c);
+            }
+        }
+        match best.len() {
+            0 => None,
+            1 => Some(best[0]),
+            k => Some(best[self.rng.gen_range(0..k)]),
+        }
+    }
+
+    /// Walks down by PUCT to a leaf (unexpanded or terminal), adding virtual loss on the way.
+    fn select(&mut self) -> Option<usize> {
+        let mut node = 0;
+        loop {
+            if self.nodes[node].exhausted {
+                return None;
+            }
+            self.nodes[node].visits += self.settings.virtual_loss;
+            if !self.nodes[node].expanded || self.nodes[node].depth == self.rules.depth() {
+                return Some(node);
+            }
+            match self.best_child(node) {
+                Some(c) => node = c,
+                None => {
+                    // Every child exhausted: so is this node.
+                    self.nodes[node].visits -= self.settings.virtual_loss;
+                    self.mark_exhausted(node);
+                    return self.select_again(node);
+                }
+            }
+        }
+    }
+
+    /// Undo the virtual loss above `node` and select afresh.
+    fn select_again(&mut self, node: usize) -> Option<usize> {
+        let mut p = self.nodes[node].parent;
+        while let Some(i) = p {
+            self.nodes[i].visits -= self.settings.virtual_loss;
+            p = self.nodes[i].parent;
+        }
+        self.select()
+    }
+
+    fn mark_exhausted(&mut self, node: usize) {
+        self.nodes[node].exhausted = true;
+        let mut p = self.nodes[node].parent;
+        while let Some(i) = p {
+            let all = self.nodes[i]
+                .children
+                .iter()
+                .all(|&c| self.nodes[c].exhausted);
+            if !all {
+                break;
+            }
+            self.nodes[i].exhausted = true;
+            p = self.nodes[i].parent;
+        }
+    }
+
+    /// The policy's prior and value at a state with the given legal actions.
+    fn guide(&self, chosen: &[Mode], legal: &[usize]) -> (Vec<f64>, f64) {
+        let traj = &self.task.trajectory;
+        let d = traj.timing.mode_steps;
+        let now = (chosen.len() * d).min(traj.len() - 1);
+        let ahead = (now + self.settings.goal_horizon).min(traj.len() - 1);
+        let modes: Vec<&Mode> = legal.iter().map(|&a| &self.rules.modes[a]).collect();
+        let input = PolicyInput {
+            chosen,
+            legal: &modes,
+            goal: [traj.steps[now].pose, traj.steps[ahead].pose],
+            depth: self.rules.depth(),
+        };
+        let (prior, value) = self.policy.evaluate(&input);
+        (prior, value.clamp(0.0, 1.0))
+    }
+
+    /// Expands a non-terminal leaf; returns the network value, or `None` at a dead end.
+    fn expand(&mut self, node: usize) -> Option<f64> {
+        let chosen = self.modes_of(node);
+        let legal = self.rules.legal(&chosen);
+        self.nodes[node].expanded = true;
+        self.stats.expanded += 1;
+        let depth = self.nodes[node].depth;
+        self.legal_sums[depth].0 += legal.len() as f64;
+        self.legal_sums[depth].1 += 1;
+        self.stats.legal_actions_max = self.stats.legal_actions_max.max(legal.len());
+        if legal.is_empty() {
+            self.stats.dead_ends += 1;
+            return None;
+        }
+        let (prior, value) = self.guide(&chosen, &legal);
+        for (&a, &p) in legal.iter().zip(&prior) {
+            self.nodes.push(Node {
+                parent: Some(node),
+                action: a,
+                depth: depth + 1,
+                prior: p,
+                visits: 0.0,
+                value_sum: 0.0,
+                children: Vec::new(),
+                expanded: false,
+                exhausted: false,
+            });
+            let id = self.nodes.len() - 1;
+            self.nodes[node].children.push(id);
+        }
+        Some(value)
+    }
+
+    /// Completes `chosen` with legal actions drawn from the prior (without replacement, so
+    /// dead ends are backtracked out of), preferring a sequence not evaluated yet. Returns
+    /// `None` if no complete legal sequence exists below (within the node limit).
+    fn rollout(&mut self, chosen: Vec<Mode>) -> Option<Vec<Mode>> {
+        let mut visited = 0;
+        let mut fallback = None;
+        let found = self.rollout_from(chosen, &mut visited, &mut fallback);
+        found.or(fallback)
+    }
+
+    fn rollout_from(
+        &mut self,
+        chosen: Vec<Mode>,
+        visited: &mut usize,
+        fallback: &mut Option<Vec<Mode>>,
+    ) -> Option<Vec<Mode>> {
+        *visited += 1;
+        if chosen.len() == self.rules.depth() {
+            if self.memo.contains_key(&chosen) || self.pending.contains(&chosen) {
+                fallback.get_or_insert(chosen);
+                return None;
+            }
+            return Some(chosen);
+        }
+        if *visited > self.settings.rollout_node_limit {
+            return None;
+        }
+        let mut legal = self.rules.legal(&chosen);
+        if legal.is_empty() {
+            return None;
+        }
+        let (mut prior, _) = self.guide(&chosen, &legal);
+        while !legal.is_empty() {
+            let total: f64 = prior.iter().sum();
+            let pick = if total > 0.0 {
+                let mut x = self.rng.gen_range(0.0..total);
+                let mut k = 0;
+                while k + 1 < prior.len() && x >= prior[k] {
+                    x -= prior[k];
+                    k += 1;
+                }
+                k
+            } else {
+                self.rng.gen_range(0..legal.len())
+            };
+            let a = legal.swap_remove(pick);
+            prior.swap_remove(pick);
+            let mut next = chosen.clone();
+            next.push(self.rules.modes[a].clone());
+            if let Some(done) = self.rollout_from(next, visited, fallback) {
+                return Some(done);
+            }
+            if *visited > self.settings.rollout_node_limit {
+                return None;
+            }
+        }
+        None
+    }
+
+    /// What the selected leaf needs: a value known now, or an evaluation.
+    fn prepare(&mut self, leaf: usize) -> Job {
+        let chosen = self.modes_of(leaf);
+        if self.nodes[leaf].depth == self.rules.depth() {
+            self.nodes[leaf].expanded = true;
+            self.mark_exhausted(leaf);
+            return self.job_for(chosen, 0.0);
+        }
+        let Some(value) = self.expand(leaf) else {
+            self.mark_exhausted(leaf);
+            return Job::Known(0.0);
+        };
+        match self.rollout(chosen) {
+            None => {
+                // No complete legal sequence below this node.
+                self.mark_exhausted(leaf);
+                Job::Known(0.0)
+            }
+            Some(seq) => self.job_for(seq, value),
+        }
+    }
+
+    /// The job for a complete sequence: from the memo, pending in this round, or new.
+    fn job_for(&mut self, sequence: Vec<Mode>, floor: f64) -> Job {
+        if let Some(&r) = self.memo.get(&sequence) {
+            self.stats.memo_hits += 1;
+            return Job::Known(floor.max(r));
+        }
+        if self.pending.contains(&sequence) {
+            self.stats.memo_hits += 1;
+            return Job::Pending { sequence, floor };
+        }
+        self.pending.insert(sequence.clone());
+        Job::Evaluate {
+            sequence: ContactSequence { modes: sequence },
+            floor,
+        }
+    }
+
+    /// Adds `value` along the path from `leaf` and removes its virtual loss.
+    fn backup(&mut self, leaf: usize, value: f64) {
+        let mut node = Some(leaf);
+        while let Some(i) = node {
+            let n = &mut self.nodes[i];
+            n.visits += 1.0 - self.settings.virtual_loss;
+            n.value_sum += value;
+            node = n.parent;
+        }
+    }
+
+    /// Runs the search to the first feasible sequence, the budget, or exhaustion.
+    pub fn run(mut self) -> SearchOutcome {
+        let t0 = Instant::now();
+        let mut eval_time = 0.0;
+        let mut evaluated: Vec<(ContactSequence, f64)> = Vec::new();
+        let mut found: Option<ContactPlan> = None;
+        let mut best: Option<ContactPlan> = None;
+        let budget = self.settings.budget;
+        let mut status = SearchStatus::NoLegalSequence;
+        'rounds: loop {
+            if evaluated.len() >= budget {
+                status = SearchStatus::BudgetExhausted;
+                break;
+            }
+            // Select up to `threads` leaves that need evaluations.
+            let mut batch: Vec<(usize, Job)> = Vec::new();
+            let mut jobs = 0;
+            while jobs < self.settings.threads && evaluated.len() + jobs < budget {
+                let Some(leaf) = self.select() else { break };
+                let job = self.prepare(leaf);
+                if matches!(job, Job::Evaluate { .. }) {
+                    jobs += 1;
+                }
+                batch.push((leaf, job));
+            }
+            if batch.is_empty() {
+                break 'rounds;
+            }
+            let te = Instant::now();
+            let plans = self.evaluate_batch(&batch);
+            eval_time += te.elapsed().as_secs_f64();
+            self.pending.clear();
+            let mut plans = plans.into_iter();
+            // Evaluated sequences first (in selection order), so pending ones can be read
+            // from the memo; then back every value up in selection order.
+            let mut values = Vec::with_capacity(batch.len());
+            for (leaf, job) in &batch {
+                let value = match job {
+                    Job::Known(v) => Some(*v),
+                    Job::Pending { .. } => None,
+                    Job::Evaluate { sequence, floor } => {
+                        let plan = plans.next().expect("one plan per evaluation job");
+                        let r = plan.evaluation.reward;
+                        self.memo.insert(sequence.modes.clone(), r);
+                        evaluated.push((sequence.clone(), r));
+                        if plan.evaluation.feasible && found.is_none() {
+                            found = Some(plan.clone());
+                        }
+                        let better = best
+                            .as_ref()
+                            .is_none_or(|b| plan.evaluation.distance < b.evaluation.distance);
+                        if better {
+                            best = Some(plan);
+                        }
+                        Some(floor.max(r))
+                    }
+                };
+                values.push((*leaf, value));
+            }
+            for ((leaf, value), (_, job)) in values.into_iter().zip(&batch) {
+                let value = value.unwrap_or_else(|| match job {
+                    Job::Pending { sequence, floor } => floor.max(self.memo[sequence]),
+                    _ => unreachable!("only pending jobs lack a value"),
+                });
+                self.backup(leaf, value);
+            }
+            if found.is_some() {
+                status = SearchStatus::Found;
+                break;
+            }
+        }
+        if found.is_none() && status != SearchStatus::BudgetExhausted {
+            status = SearchStatus::NoLegalSequence;
+        }
+        self.stats.nodes = self.nodes.len();
+        self.stats.legal_actions_by_depth = self
+            .legal_sums
+            .iter()
+            .map(|&(s, n)| if n > 0 { s / n as f64 } else { 0.0 })
+            .collect();
+        let (sum, count) = self
+            .legal_sums
+            .iter()
+            .fold((0.0, 0), |(s, c), &(a, b)| (s + a, c + b));
+        self.stats.legal_actions_mean = if count > 0 { sum / count as f64 } else { 0.0 };
+        let total = t0.elapsed().as_secs_f64() + self.ik_time;
+        SearchOutcome {
+            status,
+            evaluations: evaluated.len(),
+            plan: found.or(best),
+            times: SearchTimes {
+                total,
+                ik: self.ik_time,
+                evaluation: eval_time,
+                search: total - self.ik_time - eval_time,
+            },
+            stats: self.stats,
+            evaluated,
+        }
+    }
+
+    /// Evaluates the batch's jobs, in parallel when there are several.
+    fn evaluate_batch(&self, batch: &[(usize, Job)]) -> Vec<ContactPlan> {
+        let sequences: Vec<&ContactSequence> = batch
+            .iter()
+            .filter_map(|(_, j)| match j {
+                Job::Evaluate { sequence, .. } => Some(sequence),
+                Job::Known(_) | Job::Pending { .. } => None,
+            })
+            .collect();
+        let task = self.task;
+        let run = |s: &ContactSequence| evaluate(task, s).expect("legal sequences fit the task");
+        if sequences.len() <= 1 {
+            return sequences.into_iter().map(run).collect();
+        }
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = sequences
+                .iter()
+                .map(|s| scope.spawn(move || run(s)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("an evaluation thread panicked"))
+                .collect()
+        })
+    }
+}
+
+/// Plans a task: PVMCTS with `policy`, settings from the task unless overridden.
+pub fn plan(task: &Task, policy: &dyn PolicyValue, settings: &MctsSettings) -> SearchOutcome {
+    Search::new(task, policy, settings.clone()).run()
+}

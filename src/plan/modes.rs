@@ -1,0 +1,163 @@
+//! Contact modes and the legal-action rules of the search (SPEC §4, paper III-A-1 and III-A-3):
+//! one finger per region, at most one finger changes between modes and only by making or
+//! breaking contact, changes only between static modes, kinematic reachability, enough
+//! contacts while the object turns, and two contacts while nothing else holds it up.
+
+use crate::plan::reach::Reachability;
+use crate::task::Task;
+use crate::world::MOTION_EPS;
+
+/// A contact mode: the region of each finger (0 = free) for the d steps of one planning step.
+pub type Mode = Vec<usize>;
+
+/// Every mode of `fingers` fingers over `regions` regions with no region held twice, in a
+/// fixed order (the action space; 31 for two fingers and five regions).
+pub fn all_modes(fingers: usize, regions: usize) -> Vec<Mode> {
+    let mut out = vec![Vec::new()];
+    for _ in 0..fingers {
+        let mut next = Vec::new();
+        for m in &out {
+            for r in 0..=regions {
+                if r == 0 || !m.contains(&r) {
+                    let mut m2 = m.clone();
+                    m2.push(r);
+                    next.push(m2);
+                }
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+/// What the rules need to know about each planning step of a task, computed once.
+#[derive(Debug, Clone)]
+pub struct ModeRules {
+    /// The action space.
+    pub modes: Vec<Mode>,
+    /// Whether mode n's steps all have zero desired velocity and acceleration.
+    pub is_static: Vec<bool>,
+    /// Whether the desired angular acceleration is nonzero at some step of mode n.
+    pub rotating: Vec<bool>,
+    /// Whether the object has no ground contact at some step of mode n (lifted).
+    pub unsupported: Vec<bool>,
+    /// `allowed[n][a]`: action a passes the per-mode rules at planning step n (reachability
+    /// of every region it uses, enough contacts while rotating or unsupported).
+    pub allowed: Vec<Vec<bool>>,
+    /// Contacts required while rotating: min(N_c, 3).
+    pub min_rotating_contacts: usize,
+    /// Contacts required while unsupported: min(N_c, 2).
+    pub min_unsupported_contacts: usize,
+}
+
+/// Finger contacts required while the object has no ground contact. One frictional point
+/// contact on a side face can hold the cube only with its force through the centre of mass,
+/// which needs the contact 4 cm below the centre and the force exactly on the cone boundary
+/// (μ·a/2 = 0.8·0.05 m = 0.04 m, the region's half size): nothing an open-loop execution can
+/// rely on, so a lifted object needs two.
+pub const UNSUPPORTED_CONTACTS: usize = 2;
+
+impl ModeRules {
+    /// Builds the rules of `task` from its reachability table.
+    pub fn new(task: &Task, reach: &Reachability) -> Self {
+        let traj = &task.trajectory;
+        let n_modes = traj.modes();
+        let modes = all_modes(task.fingers.len(), task.regions.len());
+        let is_static: Vec<bool> = (0..n_modes)
+            .map(|n| {
+                traj.steps[traj.mode_range(n)]
+                    .iter()
+                    .all(|s| s.is_static(MOTION_EPS))
+            })
+            .collect();
+        let rotating: Vec<bool> = (0..n_modes)
+            .map(|n| {
+                traj.steps[traj.mode_range(n)]
+                    .iter()
+                    .any(|s| s.angular_acceleration.norm() > MOTION_EPS)
+            })
+            .collect();
+        let unsupported: Vec<bool> = (0..n_modes)
+            .map(|n| {
+                task.ground_contacts[traj.mode_range(n)]
+                    .iter()
+                    .any(Vec::is_empty)
+            })
+            .collect();
+        let min_rotating_contacts = task.fingers.len().min(3);
+        let min_unsupported_contacts = task.fingers.len().min(UNSUPPORTED_CONTACTS);
+        let allowed = (0..n_modes)
+            .map(|n| {
+                modes
+                    .iter()
+                    .map(|m| {
+                        let reachable = m
+                            .iter()
+                            .enumerate()
+                            .all(|(c, &r)| r == 0 || reach.reachable(c, n, r));
+                        let contacts = m.iter().filter(|&&r| r != 0).count();
+                        reachable
+                            && (!rotating[n] || contacts >= min_rotating_contacts)
+                            && (!unsupported[n] || contacts >= min_unsupported_contacts)
+                    })
+                    .collect()
+            })
+            .collect();
+        Self {
+            modes,
+            is_static,
+            rotating,
+            unsupported,
+            allowed,
+            min_rotating_contacts,
+            min_unsupported_contacts,
+        }
+    }
+
+    /// Number of planning steps N.
+    pub fn depth(&self) -> usize {
+        self.is_static.len()
+    }
+
+    /// Whether mode `next` may follow mode `prev` from planning step n − 1 to n: no change, or
+    /// one finger making or breaking contact between two static modes.
+    pub fn transition_allowed(&self, prev: &Mode, next: &Mode, n: usize) -> bool {
+        let changed: Vec<usize> = (0..prev.len()).filter(|&c| prev[c] != next[c]).collect();
+        match changed.as_slice() {
+            [] => true,
+            [c] => {
+                let makes_or_breaks = prev[*c] == 0 || next[*c] == 0;
+                makes_or_breaks && self.is_static[n - 1] && self.is_static[n]
+            }
+            _ => false,
+        }
+    }
+
+    /// The legal actions (indices into [`ModeRules::modes`]) after the modes chosen so far.
+    pub fn legal(&self, chosen: &[Mode]) -> Vec<usize> {
+        let n = chosen.len();
+        if n >= self.depth() {
+            return Vec::new();
+        }
+        (0..self.modes.len())
+            .filter(|&a| self.allowed[n][a])
+            .filter(|&a| {
+                chosen
+                    .last()
+                    .is_none_or(|prev| self.transition_allowed(prev, &self.modes[a], n))
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_fingers_on_five_regions_have_31_modes() {
+        let m = all_modes(2, 5);
+        assert_eq!(m.len(), 31);
+        assert!(m.iter().all(|m| m[0] == 0 || m[0] != m[1]));
+    }
+}

@@ -1,0 +1,43 @@
+//! The search's guide: `trait PolicyValue` gives a prior over the legal actions and a value
+//! of a state, conditioned on the task's intermediate goal; `Uniform` is the untrained one.
+
+use crate::plan::modes::Mode;
+use nalgebra::Isometry3;
+
+/// What a policy sees at planning step n (paper III-A-5).
+#[derive(Debug, Clone)]
+pub struct PolicyInput<'a> {
+    /// The modes chosen so far (the state), n of them.
+    pub chosen: &'a [Mode],
+    /// The legal actions as modes, in the order the prior must follow.
+    pub legal: &'a [&'a Mode],
+    /// The intermediate goal λ_n = [q(nd), q(nd + h)]: the desired pose now and h steps on.
+    pub goal: [Isometry3<f64>; 2],
+    /// Planning steps in the whole sequence (N = T / d).
+    pub depth: usize,
+}
+
+/// A policy-value function over contact modes.
+pub trait PolicyValue: Send + Sync {
+    /// A prior over `input.legal` (non-negative, summing to 1) and a value in [0, 1] of the
+    /// state `input.chosen`.
+    fn evaluate(&self, input: &PolicyInput) -> (Vec<f64>, f64);
+
+    /// A short name for reports.
+    fn name(&self) -> &str;
+}
+
+/// The untrained guide: uniform prior over the legal actions, value 0 (paper IV-C).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Uniform;
+
+impl PolicyValue for Uniform {
+    fn evaluate(&self, input: &PolicyInput) -> (Vec<f64>, f64) {
+        let k = input.legal.len().max(1) as f64;
+        (vec![1.0 / k; input.legal.len()], 0.0)
+    }
+
+    fn name(&self) -> &str {
+        "untrained"
+    }
+}
