@@ -6,6 +6,7 @@
 pub mod inspect;
 pub mod motion;
 pub mod plan;
+pub mod report;
 pub mod scenario;
 pub mod task;
 pub mod world;

@@ -5,9 +5,10 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use dexplan::inspect::InspectReport;
 use dexplan::plan::contact_plan::evaluate;
-use dexplan::plan::mcts::{MctsSettings, SearchOutcome, plan};
+use dexplan::plan::mcts::{MctsSettings, SearchOutcome, SearchStatus, plan};
 use dexplan::plan::policy::Uniform;
 use dexplan::plan::sequence::ContactSequence;
+use dexplan::report::table3;
 use dexplan::scenario::Suite;
 use dexplan::task::Task;
 use std::path::{Path, PathBuf};
@@ -62,6 +63,19 @@ enum Command {
         /// Write the plan file (dexplan.plan/1) of the best plan here.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Runs the untrained search over a suite with several seeds and writes paper Table III side
+    /// by side with the measurements.
+    Table3 {
+        /// Suite of primitive scenarios.
+        #[arg(long, default_value = "scenarios/primitives/suite.toml")]
+        suite: PathBuf,
+        /// Seeds per task (0..N).
+        #[arg(long, default_value_t = 10)]
+        seeds: u64,
+        /// Markdown report to write.
+        #[arg(long, default_value = "reports/table3.md")]
+        out: PathBuf,
     },
 }
 
@@ -122,7 +136,7 @@ fn is_suite(path: &Path) -> Result<bool> {
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(2)
@@ -130,7 +144,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+/// Runs a command; `plan` exits with 1 when it finds no feasible plan.
+fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Inspect { paths, json } => {
             for path in scenario_paths(&paths)? {
@@ -202,9 +217,49 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 print_outcome(&task, &outcome, out.as_deref());
             }
+            if outcome.status != SearchStatus::Found {
+                return Ok(ExitCode::from(1));
+            }
+        }
+        Command::Table3 { suite, seeds, out } => {
+            if seeds == 0 {
+                anyhow::bail!("--seeds must be at least 1");
+            }
+            let suite_def = Suite::load(&suite)?;
+            let mut runs = Vec::new();
+            for path in &suite_def.scenarios {
+                let task = Task::load(path)?;
+                let mine = table3::run_seeds(&task, &Uniform, &task.planner.mcts, seeds);
+                let s = table3::Summary::of(&mine);
+                println!(
+                    "{}: {}/{} found, {:.1} evaluations on average ({} worst), {:.3} s on average",
+                    task.name, s.success, s.runs, s.evals.0, s.evals.1, s.time.0
+                );
+                runs.extend(mine);
+            }
+            let command = format!(
+                "cargo run -- table3 --suite {} --seeds {seeds} --out {}",
+                suite.display(),
+                out.display()
+            );
+            let md = table3::markdown(&runs, seeds, &command);
+            std::fs::write(&out, &md)
+                .with_context(|| format!("{}: cannot write", out.display()))?;
+            let raw = out.with_extension("jsonl");
+            let lines: Vec<String> = runs
+                .iter()
+                .map(serde_json::to_string)
+                .collect::<Result<_, _>>()?;
+            std::fs::write(&raw, lines.join("\n") + "\n")
+                .with_context(|| format!("{}: cannot write", raw.display()))?;
+            println!(
+                "report written to {} (runs in {})",
+                out.display(),
+                raw.display()
+            );
         }
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 fn write_plan(path: &Path, plan: &dexplan::plan::contact_plan::ContactPlan) -> Result<()> {

@@ -154,6 +154,35 @@ struct Node {
     exhausted: bool,
 }
 
+/// Prior, visits and value sum of a child, as PUCT sees them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChildStats {
+    /// Prior P from the policy.
+    pub prior: f64,
+    /// Visit count N (virtual loss included).
+    pub visits: f64,
+    /// Sum of backed-up values W.
+    pub value_sum: f64,
+}
+
+/// PUCT (paper III-A, AlphaZero): the children maximising Q + c·P·√(ΣN)/(1 + N), with
+/// Q = W/N (0 when unvisited) and ΣN the parent's visits. Returns every index within 1e-12 of
+/// the best score (the caller breaks ties).
+pub fn puct_best(children: &[ChildStats], parent_visits: f64, c: f64) -> Vec<usize> {
+    let score = |k: &ChildStats| {
+        let q = if k.visits > 0.0 {
+            k.value_sum / k.visits
+        } else {
+            0.0
+        };
+        q + c * k.prior * parent_visits.max(0.0).sqrt() / (1.0 + k.visits)
+    };
+    let best = children.iter().map(score).fold(f64::NEG_INFINITY, f64::max);
+    (0..children.len())
+        .filter(|&i| score(&children[i]) >= best - 1e-12)
+        .collect()
+}
+
 /// What one selected leaf needs.
 enum Job {
     /// A value already known (memo, dead end, or a rollout that found no completion).
@@ -232,39 +261,27 @@ impl<'a> Search<'a> {
         out
     }
 
-    /// PUCT score of a child: Q + c·P·√(ΣN)/(1 + N).
-    fn puct(&self, parent: usize, child: usize) -> f64 {
-        let n = &self.nodes[child];
-        let q = if n.visits > 0.0 {
-            n.value_sum / n.visits
-        } else {
-            0.0
-        };
-        let total = self.nodes[parent].visits.max(0.0);
-        q + self.settings.c_puct * n.prior * total.sqrt() / (1.0 + n.visits)
-    }
-
     /// The child with the best PUCT score among those not exhausted; ties broken at random.
     fn best_child(&mut self, node: usize) -> Option<usize> {
-        let mut best: Vec<usize> = Vec::new();
-        let mut best_score = f64::NEG_INFINITY;
-        for &c in &self.nodes[node].children {
-            if self.nodes[c].exhausted {
-                continue;
-            }
-            let s = self.puct(node, c);
-            if s > best_score + 1e-12 {
-                best_score = s;
-                best.clear();
-                best.push(c);
-            } else if (s - best_score).abs() <= 1e-12 {
-                best.push(c);
-            }
-        }
+        let open: Vec<usize> = self.nodes[node]
+            .children
+            .iter()
+            .copied()
+            .filter(|&c| !self.nodes[c].exhausted)
+            .collect();
+        let stats: Vec<ChildStats> = open
+            .iter()
+            .map(|&c| ChildStats {
+                prior: self.nodes[c].prior,
+                visits: self.nodes[c].visits,
+                value_sum: self.nodes[c].value_sum,
+            })
+            .collect();
+        let best = puct_best(&stats, self.nodes[node].visits, self.settings.c_puct);
         match best.len() {
             0 => None,
-            1 => Some(best[0]),
-            k => Some(best[self.rng.gen_range(0..k)]),
+            1 => Some(open[best[0]]),
+            k => Some(open[best[self.rng.gen_range(0..k)]]),
         }
     }
 

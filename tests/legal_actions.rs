@@ -1,0 +1,109 @@
+//! The legal-action rules on tasks where the legal set is known by hand.
+
+mod common;
+
+use dexplan::plan::modes::{Mode, ModeRules};
+use dexplan::plan::reach::Reachability;
+use dexplan::task::Task;
+
+fn rules(task: &Task) -> ModeRules {
+    ModeRules::new(task, &Reachability::compute(task))
+}
+
+fn legal_modes(r: &ModeRules, chosen: &[Mode]) -> Vec<Mode> {
+    r.legal(chosen)
+        .into_iter()
+        .map(|a| r.modes[a].clone())
+        .collect()
+}
+
+fn contacts(m: &Mode) -> usize {
+    m.iter().filter(|&&x| x != 0).count()
+}
+
+#[test]
+fn a_lifting_mode_needs_both_fingers() {
+    let r = rules(&common::primitive("L"));
+    for n in 3..6 {
+        assert!(r.unsupported[n]);
+        let allowed: Vec<&Mode> = (0..r.modes.len())
+            .filter(|&a| r.allowed[n][a])
+            .map(|a| &r.modes[a])
+            .collect();
+        assert!(!allowed.is_empty());
+        assert!(
+            allowed.iter().all(|m| contacts(m) == 2),
+            "mode {n}: {allowed:?}"
+        );
+    }
+    // After a pinch on ±y in the static phase, lifting can only keep it.
+    let pinch = vec![vec![3, 4]; 3];
+    assert_eq!(legal_modes(&r, &pinch), vec![vec![3, 4]]);
+}
+
+#[test]
+fn a_rotating_mode_refuses_single_contacts() {
+    let r = rules(&common::primitive("R"));
+    for n in 3..6 {
+        assert!(r.rotating[n]);
+        for (a, m) in r.modes.iter().enumerate() {
+            if contacts(m) < 2 {
+                assert!(!r.allowed[n][a], "mode {n} allows {m:?}");
+            }
+        }
+    }
+    // One finger on −x through the static phase: no legal way to rotate.
+    assert!(legal_modes(&r, &vec![vec![1, 0]; 3]).is_empty());
+}
+
+#[test]
+fn two_fingers_never_change_at_once_and_contacts_only_make_or_break() {
+    let r = rules(&common::primitive("S"));
+    assert!(!r.transition_allowed(&vec![1, 2], &vec![0, 0], 1));
+    assert!(!r.transition_allowed(&vec![0, 0], &vec![1, 2], 1));
+    assert!(
+        !r.transition_allowed(&vec![1, 0], &vec![3, 0], 1),
+        "slide from −x to −y"
+    );
+    assert!(r.transition_allowed(&vec![1, 0], &vec![0, 0], 1));
+    assert!(r.transition_allowed(&vec![1, 0], &vec![1, 2], 1));
+    let after = legal_modes(&r, &[vec![1, 2]]);
+    assert!(
+        after.iter().all(|m| m == &vec![1, 2] || contacts(m) == 1),
+        "{after:?}"
+    );
+    assert!(after.contains(&vec![1, 0]) && after.contains(&vec![0, 2]));
+}
+
+#[test]
+fn no_switch_inside_or_into_a_moving_mode() {
+    let r = rules(&common::primitive("S"));
+    assert!(r.is_static[..3].iter().all(|&s| s));
+    assert!(r.is_static[3..].iter().all(|&s| !s));
+    // Into the first moving mode and inside the moving phase: only "stay".
+    assert_eq!(legal_modes(&r, &vec![vec![3, 0]; 3]), vec![vec![3, 0]]);
+    assert_eq!(legal_modes(&r, &vec![vec![3, 0]; 4]), vec![vec![3, 0]]);
+    // Between static modes a finger may be added.
+    assert!(legal_modes(&r, &vec![vec![3, 0]; 1]).contains(&vec![3, 2]));
+}
+
+#[test]
+fn an_unreachable_region_never_appears() {
+    // Finger 2 based half a metre away reaches nothing; finger 1 reaches −x, −y and +z at
+    // the start (see `dexplan inspect`), so the first legal modes are exactly these.
+    let text = "[[fingers.base]]\nposition_m = [-0.0506, 0.0, 0.32]\n\
+                [[fingers.base]]\nposition_m = [0.6, 0.0, 0.32]\nyaw_deg = 180.0\n\
+                [motion]\n[[motion.segment]]\nprimitive = \"S\"\n";
+    let task = Task::load(&common::scenario_file("far_finger", text)).unwrap();
+    let r = rules(&task);
+    let mut first = legal_modes(&r, &[]);
+    first.sort();
+    assert_eq!(first, vec![vec![0, 0], vec![1, 0], vec![3, 0], vec![5, 0]]);
+    for n in 0..r.depth() {
+        for (a, m) in r.modes.iter().enumerate() {
+            if r.allowed[n][a] {
+                assert_eq!(m[1], 0, "mode {n}: finger 2 on {}", m[1]);
+            }
+        }
+    }
+}

@@ -1,0 +1,161 @@
+//! The search: PUCT on a toy tree, the memo (no sequence evaluated twice), seeded
+//! reproducibility, parallel rounds, and clear statuses when nothing is feasible.
+
+mod common;
+
+use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchStatus, plan, puct_best};
+use dexplan::plan::modes::{Mode, ModeRules};
+use dexplan::plan::policy::Uniform;
+use dexplan::plan::reach::Reachability;
+use dexplan::task::Task;
+use std::collections::HashSet;
+
+fn child(prior: f64, visits: f64, mean: f64) -> ChildStats {
+    ChildStats {
+        prior,
+        visits,
+        value_sum: mean * visits,
+    }
+}
+
+#[test]
+fn puct_picks_the_known_best_child() {
+    // Three children visited equally: the one with the highest mean value wins.
+    let kids = [
+        child(1.0 / 3.0, 4.0, 0.2),
+        child(1.0 / 3.0, 4.0, 0.9),
+        child(1.0 / 3.0, 4.0, 0.5),
+    ];
+    assert_eq!(puct_best(&kids, 12.0, 0.5), vec![1]);
+    // Unvisited children under a visited parent: the prior decides.
+    let fresh = [
+        child(0.1, 0.0, 0.0),
+        child(0.7, 0.0, 0.0),
+        child(0.2, 0.0, 0.0),
+    ];
+    assert_eq!(puct_best(&fresh, 3.0, 0.5), vec![1]);
+    // Exploration: a barely visited child with a decent prior beats a well-visited mediocre
+    // one. Scores: 0.3 + 0.5·0.5·√100/11 = 0.527 against 0.0 + 0.5·0.5·10/2 = 1.25.
+    let explore = [child(0.5, 10.0, 0.3), child(0.5, 1.0, 0.0)];
+    assert_eq!(puct_best(&explore, 100.0, 0.5), vec![1]);
+    // With c = 0 it is pure exploitation.
+    assert_eq!(puct_best(&explore, 100.0, 0.0), vec![0]);
+    // Equal children tie.
+    assert_eq!(puct_best(&fresh[..1].repeat(3), 0.0, 0.5), vec![0, 1, 2]);
+}
+
+/// Sliding +y with only finger 2 (based on the +x side), which reaches +x, +y and the top:
+/// none of them can push the cube toward +y, so no sequence is feasible.
+fn hopeless_slide() -> Task {
+    let text = "[[fingers.base]]\nposition_m = [-0.6, 0.0, 0.32]\n\
+                [[fingers.base]]\nposition_m = [0.0506, 0.0, 0.32]\nyaw_deg = 180.0\n\
+                [motion]\n[[motion.segment]]\nprimitive = \"S\"\n";
+    Task::load(&common::scenario_file("hopeless_slide", text)).unwrap()
+}
+
+/// Every complete legal sequence, by depth-first enumeration of the rules.
+fn all_sequences(rules: &ModeRules, prefix: &mut Vec<Mode>, out: &mut Vec<Vec<Mode>>) {
+    if prefix.len() == rules.depth() {
+        out.push(prefix.clone());
+        return;
+    }
+    for a in rules.legal(prefix) {
+        prefix.push(rules.modes[a].clone());
+        all_sequences(rules, prefix, out);
+        prefix.pop();
+    }
+}
+
+#[test]
+fn the_memo_evaluates_every_legal_sequence_exactly_once() {
+    let task = hopeless_slide();
+    let rules = ModeRules::new(&task, &Reachability::compute(&task));
+    let mut all = Vec::new();
+    all_sequences(&rules, &mut Vec::new(), &mut all);
+    assert!(all.len() > 5 && all.len() < 200, "{} sequences", all.len());
+    let settings = MctsSettings {
+        budget: 1000,
+        ..MctsSettings::default()
+    };
+    let o = plan(&task, &Uniform, &settings);
+    assert_eq!(o.status, SearchStatus::NoLegalSequence);
+    let distinct: HashSet<&Vec<Mode>> = o.evaluated.iter().map(|(s, _)| &s.modes).collect();
+    assert_eq!(
+        distinct.len(),
+        o.evaluated.len(),
+        "a sequence was evaluated twice"
+    );
+    assert_eq!(
+        o.evaluations,
+        all.len(),
+        "every legal sequence once, then stop"
+    );
+    assert!(o.evaluated.iter().all(|(_, r)| *r == 0.0));
+    assert!(o.plan.is_some_and(|p| !p.evaluation.feasible));
+}
+
+#[test]
+fn the_budget_ends_a_hopeless_search() {
+    let o = plan(
+        &hopeless_slide(),
+        &Uniform,
+        &MctsSettings {
+            budget: 4,
+            ..MctsSettings::default()
+        },
+    );
+    assert_eq!(o.status, SearchStatus::BudgetExhausted);
+    assert_eq!(o.evaluations, 4);
+}
+
+#[test]
+fn a_lift_with_unreachable_regions_ends_with_no_legal_sequence() {
+    // Both bases a metre up: no region is reachable, and lifting needs two contacts.
+    let text = "[[fingers.base]]\nposition_m = [-0.0506, 0.0, 1.3]\n\
+                [[fingers.base]]\nposition_m = [0.0506, 0.0, 1.3]\nyaw_deg = 180.0\n\
+                [motion]\n[[motion.segment]]\nprimitive = \"L\"\n";
+    let task = Task::load(&common::scenario_file("unreachable_lift", text)).unwrap();
+    let o = plan(&task, &Uniform, &MctsSettings::default());
+    assert_eq!(o.status, SearchStatus::NoLegalSequence);
+    assert_eq!(o.evaluations, 0);
+    assert!(o.plan.is_none());
+    assert!(o.stats.expanded >= 1);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_search() {
+    let task = common::primitive("L");
+    for threads in [1, 2] {
+        let s = MctsSettings {
+            seed: 7,
+            threads,
+            ..MctsSettings::default()
+        };
+        let a = plan(&task, &Uniform, &s);
+        let b = plan(&task, &Uniform, &s);
+        assert_eq!(a.evaluated, b.evaluated, "threads = {threads}");
+        assert_eq!(a.status, SearchStatus::Found);
+        assert_eq!(
+            a.plan.unwrap().sequence,
+            b.plan.unwrap().sequence,
+            "threads = {threads}"
+        );
+    }
+}
+
+#[test]
+fn parallel_rounds_find_plans_too() {
+    for name in ["S", "R"] {
+        let o = plan(
+            &common::primitive(name),
+            &Uniform,
+            &MctsSettings {
+                threads: 2,
+                ..MctsSettings::default()
+            },
+        );
+        assert_eq!(o.status, SearchStatus::Found, "{name}");
+        let distinct: HashSet<_> = o.evaluated.iter().map(|(s, _)| s.modes.clone()).collect();
+        assert_eq!(distinct.len(), o.evaluated.len(), "{name}");
+    }
+}
