@@ -78,7 +78,7 @@
     <child link="upper_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="-1.5708" upper="1.5708" effort="2.0" velocity="10.0"/>
+    <limit lower="-1.5708" upper="1.5708" effort="3.0" velocity="10.0"/>
   </joint>
 
   <joint name="joint_2" type="revolute">
@@ -86,7 +86,7 @@
     <child link="middle_link"/>
     <origin xyz="0 -0.014 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.5708" upper="1.5708" effort="2.0" velocity="10.0"/>
+    <limit lower="-1.5708" upper="1.5708" effort="3.0" velocity="10.0"/>
   </joint>
 
   <joint name="joint_3" type="revolute">
@@ -94,7 +94,7 @@
     <child link="lower_link"/>
     <origin xyz="0 -0.03745 -0.16" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.1416" upper="3.1416" effort="2.0" velocity="10.0"/>
+    <limit lower="-3.1416" upper="3.1416" effort="3.0" velocity="10.0"/>
   </joint>
 
   <joint name="tip_joint" type="fixed">

@@ -6,7 +6,10 @@
 pub mod inspect;
 pub mod motion;
 pub mod plan;
+pub mod record;
 pub mod report;
 pub mod scenario;
+pub mod sim;
+pub mod suite;
 pub mod task;
 pub mod world;

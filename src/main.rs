@@ -1,15 +1,20 @@
-//! The `dexplan` command line: `inspect` a scenario or suite (more commands come with the
-//! planner and the simulator).
+//! The `dexplan` command line: inspect, evaluate, plan, run (plan + simulate), execute, suite,
+//! table3. `main` parses the arguments; `run` does the work.
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use dexplan::inspect::InspectReport;
-use dexplan::plan::contact_plan::evaluate;
+use dexplan::plan::contact_plan::{ContactPlan, evaluate};
 use dexplan::plan::mcts::{MctsSettings, SearchOutcome, SearchStatus, plan};
 use dexplan::plan::policy::Uniform;
 use dexplan::plan::sequence::ContactSequence;
+use dexplan::record::Recorder;
+use dexplan::report::baseline::Baseline;
 use dexplan::report::table3;
+use dexplan::report::{plots, summary};
 use dexplan::scenario::Suite;
+use dexplan::sim::Backend;
+use dexplan::suite::{SuiteEvent, SuiteOptions, TaskResult, execute_plan, run_suite, run_task};
 use dexplan::task::Task;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -50,6 +55,9 @@ enum Command {
         /// Write the plan file (dexplan.plan/1) here.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write a Rerun recording of the plan here (.rrd).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Search for a feasible contact sequence with PVMCTS and print the plan found.
     Plan {
@@ -63,6 +71,65 @@ enum Command {
         /// Write the plan file (dexplan.plan/1) of the best plan here.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write a Rerun recording of the plan here (.rrd).
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// Plan a scenario, then execute the plan open-loop in physics simulation.
+    Run {
+        /// Scenario file.
+        scenario: PathBuf,
+        #[command(flatten)]
+        search: SearchArgs,
+        /// Simulator backend.
+        #[arg(long, default_value = "rapier")]
+        backend: String,
+        /// Write a Rerun recording (plan and execution) here (.rrd).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Print the result, plan and execution as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Execute a saved plan file open-loop in physics simulation.
+    Execute {
+        /// Scenario file the plan was made for.
+        scenario: PathBuf,
+        /// Plan file (dexplan.plan/1).
+        #[arg(long)]
+        plan: PathBuf,
+        /// Simulator backend.
+        #[arg(long, default_value = "rapier")]
+        backend: String,
+        /// Write a Rerun recording here (.rrd).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Print the execution as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Plan and execute every scenario of a suite; results go to DIR as they finish.
+    Suite {
+        /// Suite file.
+        suite: PathBuf,
+        /// Scenarios run in parallel.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Output folder: results.jsonl, summary.md, PNG plots, recordings.
+        #[arg(long, default_value = "out/suite")]
+        out: PathBuf,
+        /// Simulator backend.
+        #[arg(long, default_value = "rapier")]
+        backend: String,
+        /// Write one Rerun recording per task into the output folder.
+        #[arg(long)]
+        record: bool,
+        /// Start afresh instead of resuming from DIR/results.jsonl.
+        #[arg(long)]
+        fresh: bool,
+        /// Write the simulated pose errors as the new regression baseline to this file.
+        #[arg(long)]
+        bless: Option<PathBuf>,
     },
     /// Runs the untrained search over a suite with several seeds and writes paper Table III side
     /// by side with the measurements.
@@ -163,6 +230,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             sequence,
             json,
             out,
+            record,
         } => {
             let task = Task::load(&scenario)?;
             let seq = ContactSequence::parse(&sequence, task.fingers.len())
@@ -172,6 +240,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if let Some(path) = &out {
                 write_plan(path, &plan)?;
             }
+            record_plan(record.as_deref(), &task, &plan)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&plan)?);
             } else {
@@ -205,12 +274,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
             search,
             json,
             out,
+            record,
         } => {
             let task = Task::load(&scenario)?;
             let settings = search.settings(&task)?;
             let outcome = plan(&task, &Uniform, &settings);
-            if let (Some(path), Some(p)) = (&out, &outcome.plan) {
-                write_plan(path, p)?;
+            if let Some(p) = &outcome.plan {
+                if let Some(path) = &out {
+                    write_plan(path, p)?;
+                }
+                record_plan(record.as_deref(), &task, p)?;
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&outcome)?);
@@ -218,6 +291,156 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 print_outcome(&task, &outcome, out.as_deref());
             }
             if outcome.status != SearchStatus::Found {
+                return Ok(ExitCode::from(1));
+            }
+        }
+        Command::Run {
+            scenario,
+            search,
+            backend,
+            record,
+            json,
+        } => {
+            let backend = Backend::parse(&backend).context("--backend")?;
+            let mut task = Task::load(&scenario)?;
+            task.planner.mcts = search.settings(&task)?;
+            let output = run_task(&task, &scenario, &Uniform, backend, record.as_deref())?;
+            if json {
+                let value = serde_json::json!({
+                    "result": output.result,
+                    "plan": output.plan,
+                    "execution": output.execution,
+                });
+                println!("{}", serde_json::to_string_pretty(&value)?);
+            } else {
+                print_result(&output.result);
+            }
+        }
+        Command::Execute {
+            scenario,
+            plan: plan_file,
+            backend,
+            record,
+            json,
+        } => {
+            let backend = Backend::parse(&backend).context("--backend")?;
+            let task = Task::load(&scenario)?;
+            let plan = ContactPlan::load(&plan_file)?;
+            plan.check_matches(&task).map_err(|why| {
+                anyhow::anyhow!(
+                    "{}: the plan does not match {}: {why}",
+                    plan_file.display(),
+                    scenario.display()
+                )
+            })?;
+            let mut recorder = record
+                .as_deref()
+                .map(|p| Recorder::create(p, &task))
+                .transpose()?;
+            if let Some(r) = recorder.as_mut() {
+                r.plan(&plan);
+            }
+            let execution = execute_plan(&task, &plan, backend, recorder.as_mut())?;
+            let recording = recorder.map(Recorder::finish).transpose()?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&execution)?);
+            } else {
+                println!(
+                    "{}: executed on {}: final error {:.2} cm, {:.2} deg{}{} | tracking RMS {:.1} mm | {:.2} s wall, {:.0}x real time",
+                    task.name,
+                    execution.backend,
+                    execution.error_cm,
+                    execution.error_deg,
+                    if execution.dropped { ", dropped" } else { "" },
+                    if execution.knocked_over {
+                        ", knocked over"
+                    } else {
+                        ""
+                    },
+                    execution.tracking_rms_m * 1e3,
+                    execution.wall_time_s,
+                    execution.realtime_factor
+                );
+                if let Some(path) = recording {
+                    println!("  recording written to {}", path.display());
+                }
+            }
+        }
+        Command::Suite {
+            suite,
+            threads,
+            out,
+            backend,
+            record,
+            fresh,
+            bless,
+        } => {
+            let backend = Backend::parse(&backend).context("--backend")?;
+            if threads == 0 {
+                anyhow::bail!("--threads must be at least 1");
+            }
+            let suite_def = Suite::load(&suite)?;
+            let results_file = out.join("results.jsonl");
+            if fresh && results_file.exists() {
+                std::fs::remove_file(&results_file)
+                    .with_context(|| format!("{}: cannot remove", results_file.display()))?;
+            }
+            let started = std::time::Instant::now();
+            let bar = indicatif::ProgressBar::new(suite_def.scenarios.len() as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+                    .expect("a valid template"),
+            );
+            let options = SuiteOptions {
+                backend,
+                threads,
+                out: out.clone(),
+                record,
+            };
+            let mut failures = 0;
+            let results = run_suite(&suite_def.scenarios, &Uniform, &options, &mut |event| {
+                match event {
+                    SuiteEvent::Resumed(r) => bar.println(format!(
+                        "{} (resumed from {})",
+                        result_line(r),
+                        results_file.display()
+                    )),
+                    SuiteEvent::Done(r) => bar.println(result_line(r)),
+                    SuiteEvent::Failed(path, e) => {
+                        failures += 1;
+                        bar.println(format!("{}: failed: {e}", path.display()));
+                    }
+                }
+                bar.inc(1);
+            })?;
+            bar.finish_and_clear();
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            let md = summary::suite_markdown(
+                &suite_def.name,
+                &results,
+                started.elapsed().as_secs_f64(),
+                &command,
+            );
+            let md_path = out.join("summary.md");
+            std::fs::write(&md_path, md)
+                .with_context(|| format!("{}: cannot write", md_path.display()))?;
+            let pngs = plots::suite_plots(&results, &out)?;
+            println!(
+                "{} of {} tasks done in {:.1} s; summary {}, plots {}",
+                results.len(),
+                suite_def.scenarios.len(),
+                started.elapsed().as_secs_f64(),
+                md_path.display(),
+                pngs.iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            if let Some(path) = bless {
+                Baseline::from_results(&results).save(&path)?;
+                println!("baseline written to {}", path.display());
+            }
+            if failures > 0 {
                 return Ok(ExitCode::from(1));
             }
         }
@@ -260,6 +483,46 @@ fn run(cli: Cli) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn record_plan(path: Option<&Path>, task: &Task, plan: &ContactPlan) -> Result<()> {
+    if let Some(path) = path {
+        let mut r = Recorder::create(path, task)?;
+        r.plan(plan);
+        let file = r.finish()?;
+        println!("recording written to {}", file.display());
+    }
+    Ok(())
+}
+
+fn result_line(r: &TaskResult) -> String {
+    format!(
+        "{}: {:?} after {} evaluations ({:.2} s); plan error {:.2} cm, {:.2} deg; simulated ({:?}) {:.2} cm, {:.2} deg{}{}",
+        r.task,
+        r.status,
+        r.evaluations,
+        r.plan_time_s,
+        r.plan_error[0],
+        r.plan_error[1],
+        r.backend,
+        r.sim_error[0],
+        r.sim_error[1],
+        if r.dropped { ", dropped" } else { "" },
+        if r.knocked_over { ", knocked over" } else { "" }
+    )
+}
+
+fn print_result(r: &TaskResult) {
+    println!("{}", result_line(r));
+    println!(
+        "  execution {:.2} s wall, {:.0}x real time, tracking RMS {:.1} mm",
+        r.sim_time_s,
+        r.realtime_factor,
+        r.tracking_rms_m * 1e3
+    );
+    if let Some(p) = &r.recording {
+        println!("  recording written to {}", p.display());
+    }
 }
 
 fn write_plan(path: &Path, plan: &dexplan::plan::contact_plan::ContactPlan) -> Result<()> {

@@ -3,6 +3,7 @@
 use crate::motion::{Goal, Trajectory, desired_wrench};
 use crate::plan::PlannerSettings;
 use crate::scenario::{ScenarioError, ScenarioFile};
+use crate::sim::SimSettings;
 use crate::world::{BoxObject, Finger, Ground, GroundContact, Region};
 use nalgebra::{Isometry3, Point3, Vector3};
 use std::path::Path;
@@ -30,6 +31,8 @@ pub struct TaskParts {
     pub goals: Vec<Goal>,
     /// Planner settings.
     pub planner: PlannerSettings,
+    /// Simulation and execution settings.
+    pub sim: SimSettings,
 }
 
 /// A validated task with the per-step quantities the planner needs precomputed.
@@ -55,6 +58,8 @@ pub struct Task {
     pub goals: Vec<Goal>,
     /// Planner settings.
     pub planner: PlannerSettings,
+    /// Simulation and execution settings (the planner never reads them).
+    pub sim: SimSettings,
     /// Environment contacts at every step (from the desired motion).
     pub ground_contacts: Vec<Vec<GroundContact>>,
     /// Desired force [N] and torque [N·m] about the centre of mass at every step, world axes.
@@ -87,6 +92,7 @@ impl Task {
             trajectory: p.trajectory,
             goals: p.goals,
             planner: p.planner,
+            sim: p.sim,
             ground_contacts,
             wrenches,
         }

@@ -75,3 +75,47 @@ fn ik_reaches_forward_kinematics_targets_within_a_millimetre() {
     }
     assert_eq!(reached, 2 * trials);
 }
+
+#[test]
+fn gravity_torque_is_the_gradient_of_potential_energy() {
+    // Holding torque τ = ∂V/∂q with V = −Σ m gᵀ c(q); check by central differences of V
+    // computed from the link frames alone.
+    let task = common::primitive("S");
+    let g = nalgebra::Vector3::new(0.0, 0.0, -9.81);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let potential = |f: &dexplan::world::Finger, q: &JointAngles| -> f64 {
+        f.link_frames(q)
+            .iter()
+            .zip(&f.model.links)
+            .map(|(frame, link)| {
+                -link.mass * g.dot(&(frame * nalgebra::Point3::from(link.com)).coords)
+            })
+            .sum()
+    };
+    let h = 1e-6;
+    for finger in &task.fingers {
+        for _ in 0..20 {
+            let q = random_q(&mut rng, finger.limits());
+            let tau = finger.gravity_torque(&q, &g);
+            for i in 0..3 {
+                let (mut qp, mut qm) = (q, q);
+                qp[i] += h;
+                qm[i] -= h;
+                let fd = (potential(finger, &qp) - potential(finger, &qm)) / (2.0 * h);
+                // V ≈ 0.1 J; rounding in the quotient ≈ 1e-16·0.1/1e-6 = 1e-11.
+                assert!((tau[i] - fd).abs() < 1e-8, "joint {i}: {} vs {fd}", tau[i]);
+            }
+        }
+    }
+}
+
+#[test]
+fn link_frames_end_at_the_tip() {
+    let task = common::primitive("S");
+    let f = &task.fingers[0];
+    let q = JointAngles::new(0.3, 0.8, -1.9);
+    let frames = f.link_frames(&q);
+    assert_eq!(frames.len(), f.model.links.len());
+    let tip = frames.last().unwrap().translation.vector;
+    assert!((tip - f.tip(&q).coords).norm() < 1e-12);
+}

@@ -230,6 +230,61 @@ impl ContactPlan {
         })
     }
 
+    /// Checks that the plan was made for `task`: same object, regions, step and length.
+    pub fn check_matches(&self, task: &Task) -> Result<(), String> {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
+        let o = &task.object;
+        let mine = &self.object;
+        if !close(mine.mass, o.mass) {
+            return Err(format!(
+                "object mass {} kg, the scenario's is {} kg",
+                mine.mass, o.mass
+            ));
+        }
+        if !(0..3).all(|i| close(mine.size[i], o.size[i])) {
+            return Err(format!(
+                "object size {:?} m, the scenario's is {:?} m",
+                mine.size,
+                [o.size.x, o.size.y, o.size.z]
+            ));
+        }
+        if !close(mine.mu, o.mu) || !close(mine.mu_ground, task.ground.mu) {
+            return Err("friction coefficients differ from the scenario's".into());
+        }
+        if self.regions.len() != task.regions.len() {
+            return Err(format!(
+                "{} regions, the scenario has {}",
+                self.regions.len(),
+                task.regions.len()
+            ));
+        }
+        for (p, r) in self.regions.iter().zip(&task.regions) {
+            let same = (0..3)
+                .all(|i| close(p.center[i], r.center[i]) && close(p.normal[i], r.normal[i]))
+                && (0..2).all(|i| close(p.half_size[i], r.half_size[i]));
+            if !same {
+                return Err(format!("region {} differs from the scenario's", p.id));
+            }
+        }
+        if !close(self.dt, task.trajectory.timing.dt) || self.steps.len() != task.trajectory.len() {
+            return Err(format!(
+                "{} steps of {} s, the scenario has {} of {} s",
+                self.steps.len(),
+                self.dt,
+                task.trajectory.len(),
+                task.trajectory.timing.dt
+            ));
+        }
+        if self
+            .steps
+            .iter()
+            .any(|s| s.fingers.len() != task.fingers.len())
+        {
+            return Err("the number of fingers differs from the scenario's".into());
+        }
+        Ok(())
+    }
+
     /// The contact sequence of the plan.
     pub fn contact_sequence(&self) -> ContactSequence {
         ContactSequence {

@@ -1,6 +1,9 @@
 //! Result reports: the paper's tables side by side with dexplan's own measurements.
 
+pub mod baseline;
 pub mod paper;
+pub mod plots;
+pub mod summary;
 pub mod table3;
 
 use std::fmt::Write;

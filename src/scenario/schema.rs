@@ -3,6 +3,7 @@
 use super::{ScenarioError, read_toml};
 use crate::motion::{Goal, Primitive, Timing, Trajectory};
 use crate::plan::PlannerSettings;
+use crate::sim::SimSettings;
 use crate::task::Task;
 use crate::world::urdf::{BUILTIN_FINGER_NAME, UrdfModel};
 use crate::world::{BoxObject, Face, Finger, Ground, Region, solid_box_inertia};
@@ -35,9 +36,12 @@ pub struct ScenarioFile {
     pub fingers: FingersSpec,
     /// The desired motion.
     pub motion: MotionSpec,
-    /// Planner settings (filled by the planner issues).
+    /// Planner settings.
     #[serde(default)]
     pub planner: PlannerSettings,
+    /// Simulation and execution settings.
+    #[serde(default)]
+    pub sim: SimSettings,
 }
 
 /// `[object]`: a box with uniform density unless an inertia is given.
@@ -456,6 +460,10 @@ impl ScenarioFile {
                 ));
             }
         }
+        // Simulation.
+        self.sim
+            .validate()
+            .map_err(|(field, reason)| ScenarioError::invalid(f, format!("sim.{field}"), reason))?;
         // Planner.
         self.planner.validate().map_err(|(field, reason)| {
             ScenarioError::invalid(f, format!("planner.{field}"), reason)
@@ -475,6 +483,7 @@ impl ScenarioFile {
             trajectory,
             goals,
             planner: self.planner,
+            sim: self.sim,
         }))
     }
 }

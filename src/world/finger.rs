@@ -142,6 +142,20 @@ impl Finger {
         self.limits
     }
 
+    /// Effort limits of the three joints [N·m].
+    pub fn effort_limits(&self) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (slot, joint) in out.iter_mut().zip(
+            self.model
+                .joints
+                .iter()
+                .filter(|j| j.kind == JointKind::Revolute),
+        ) {
+            *slot = joint.effort;
+        }
+        out
+    }
+
     /// Clamps joint angles into the limits.
     pub fn clamp(&self, q: &JointAngles) -> JointAngles {
         JointAngles::from_fn(|i, _| q[i].clamp(self.limits[i].0, self.limits[i].1))
@@ -245,6 +259,55 @@ impl Finger {
             error,
             reached: error <= s.tolerance,
         }
+    }
+
+    /// The world frame of every URDF link (`model.links[i]`) for joint angles `q`: each joint's
+    /// origin, then its rotation for revolute joints.
+    pub fn link_frames(&self, q: &JointAngles) -> Vec<Isometry3<f64>> {
+        let mut frames = Vec::with_capacity(self.model.links.len());
+        let mut frame = self.base;
+        frames.push(frame);
+        let mut k = 0;
+        for joint in &self.model.joints {
+            frame *= joint.origin;
+            if joint.kind == JointKind::Revolute {
+                frame *= UnitQuaternion::from_scaled_axis(joint.axis * q[k]);
+                k += 1;
+            }
+            frames.push(frame);
+        }
+        frames
+    }
+
+    /// Joint torques that hold the finger still against gravity `g` [m/s²]:
+    /// τ = −Σ_links J_com,kᵀ m_k g, with column i of J_com,k equal to aᵢ × (c_k − oᵢ) for the
+    /// joints i that move link k [N·m].
+    pub fn gravity_torque(&self, q: &JointAngles, g: &Vector3<f64>) -> Vector3<f64> {
+        let frames = self.link_frames(q);
+        let p = self.points(q);
+        // Link index of the child of each revolute joint.
+        let mut joint_child = [0usize; 3];
+        let mut k = 0;
+        for (j, joint) in self.model.joints.iter().enumerate() {
+            if joint.kind == JointKind::Revolute {
+                joint_child[k] = j + 1;
+                k += 1;
+            }
+        }
+        let mut tau = Vector3::zeros();
+        for (l, link) in self.model.links.iter().enumerate() {
+            if link.mass == 0.0 {
+                continue;
+            }
+            let com = frames[l] * Point3::from(link.com);
+            let weight = g * link.mass;
+            for i in 0..3 {
+                if joint_child[i] <= l {
+                    tau[i] -= p.axes[i].cross(&(com - p.joints[i])).dot(&weight);
+                }
+            }
+        }
+        tau
     }
 
     /// Points sampled along the finger's links (joint 2 → joint 3 → tip), for collision tests

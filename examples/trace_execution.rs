@@ -1,0 +1,70 @@
+//! Prints an execution of a scenario's plan every 0.2 s: object error, each finger's
+//! reference error and contact forces. `cargo run --example trace_execution -- SCENARIO`.
+
+use dexplan::plan::mcts::plan;
+use dexplan::plan::policy::Uniform;
+use dexplan::sim::execute::{ExecSample, ExecutionObserver, execute};
+use dexplan::sim::{Backend, ContactBody, Scene};
+use dexplan::task::Task;
+
+struct Trace {
+    next: f64,
+}
+
+impl ExecutionObserver for Trace {
+    fn sample(&mut self, s: &ExecSample) {
+        if s.t + 1e-9 < self.next {
+            return;
+        }
+        self.next += 0.2;
+        let tips: Vec<String> = s
+            .fingers
+            .iter()
+            .map(|f| {
+                format!(
+                    "{:5.1}mm |F|={:4.1}",
+                    (f.reference.position - f.tip).norm() * 1e3,
+                    f.reference.force.norm()
+                )
+            })
+            .collect();
+        let mut fingers = [0.0; 2];
+        let mut ground = 0.0;
+        for c in s.contacts {
+            match c.with {
+                ContactBody::Finger(i) => fingers[i] += c.force.norm(),
+                ContactBody::Ground => ground += c.force.norm(),
+            }
+        }
+        println!(
+            "t={:5.2} err {:5.2} cm {:6.2} deg | tips {} | contact N: fingers {:.1} {:.1} ground {:.1} | z {:.3}",
+            s.t,
+            s.error.cm(),
+            s.error.deg(),
+            tips.join("  "),
+            fingers[0],
+            fingers[1],
+            ground,
+            s.object.pose.translation.vector.z
+        );
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let path = std::env::args().nth(1).expect("a scenario path");
+    let task = Task::load(std::path::Path::new(&path))?;
+    let outcome = plan(&task, &Uniform, &task.planner.mcts);
+    let p = outcome.plan.expect("a plan");
+    println!("sequence {}", p.contact_sequence().to_text());
+    let scene = Scene::of(&task);
+    let mut sim = Backend::Rapier.build(&scene, &task.sim)?;
+    let e = execute(
+        &p,
+        &scene.fingers,
+        sim.as_mut(),
+        &task.sim,
+        &mut Trace { next: -1.0 },
+    );
+    println!("final {:.2} cm {:.2} deg", e.error_cm, e.error_deg);
+    Ok(())
+}

@@ -1,0 +1,164 @@
+//! PNG plots of suite results (plotters, bitmap backend, the DejaVu Sans font shipped in
+//! `assets/fonts/`): pose error per task for plan and simulation, evaluations, and time.
+
+use crate::suite::TaskResult;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Why a plot could not be drawn.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: cannot draw the plot: {message}")]
+pub struct PlotError {
+    /// The PNG file.
+    pub file: PathBuf,
+    /// What plotters said.
+    pub message: String,
+}
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // Only fails on a malformed font, and the shipped one is checked by a unit test.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// One bar chart of `values` per task in `area`.
+fn bars<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    names: &[String],
+    values: &[f64],
+    color: RGBColor,
+) -> Result<(), String> {
+    let finite: Vec<f64> = values
+        .iter()
+        .map(|v| if v.is_finite() { *v } else { 0.0 })
+        .collect();
+    let top = finite.iter().copied().fold(0.0, f64::max).max(1e-6) * 1.15;
+    let n = names.len();
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(8)
+        .x_label_area_size(24)
+        .y_label_area_size(52)
+        .build_cartesian_2d((0..n).into_segmented(), 0.0..top)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n)
+        .x_label_formatter(&|x| match x {
+            SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+            _ => String::new(),
+        })
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(
+            Histogram::vertical(&chart)
+                .style(color.filled())
+                .margin(12)
+                .data(finite.iter().enumerate().map(|(i, v)| (i, *v))),
+        )
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+fn draw(
+    file: &Path,
+    size: (u32, u32),
+    panels: &[(&str, Vec<f64>, RGBColor)],
+    names: &[String],
+    cols: usize,
+) -> Result<PathBuf, PlotError> {
+    register_font();
+    let err = |message: String| PlotError {
+        file: file.to_path_buf(),
+        message,
+    };
+    let root = BitMapBackend::new(file, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let rows = panels.len().div_ceil(cols);
+    let areas = root.split_evenly((rows, cols));
+    for ((title, values, color), area) in panels.iter().zip(&areas) {
+        bars(area, title, names, values, *color).map_err(err)?;
+    }
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(file.to_path_buf())
+}
+
+/// Writes `pose_error.png`, `evaluations.png` and `time.png` into `dir`; returns their paths.
+pub fn suite_plots(results: &[TaskResult], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    let names: Vec<String> = results.iter().map(|r| r.task.clone()).collect();
+    let pick = |f: &dyn Fn(&TaskResult) -> f64| results.iter().map(f).collect::<Vec<f64>>();
+    let blue = RGBColor(60, 120, 220);
+    let orange = RGBColor(230, 130, 40);
+    let green = RGBColor(60, 170, 90);
+    Ok(vec![
+        draw(
+            &dir.join("pose_error.png"),
+            (1000, 640),
+            &[
+                (
+                    "plan: position error [cm]",
+                    pick(&|r| r.plan_error[0]),
+                    blue,
+                ),
+                (
+                    "simulation: position error [cm]",
+                    pick(&|r| r.sim_error[0]),
+                    orange,
+                ),
+                ("plan: angle error [deg]", pick(&|r| r.plan_error[1]), blue),
+                (
+                    "simulation: angle error [deg]",
+                    pick(&|r| r.sim_error[1]),
+                    orange,
+                ),
+            ],
+            &names,
+            2,
+        )?,
+        draw(
+            &dir.join("evaluations.png"),
+            (700, 360),
+            &[(
+                "evaluations to the first feasible plan",
+                pick(&|r| r.evaluations as f64),
+                green,
+            )],
+            &names,
+            1,
+        )?,
+        draw(
+            &dir.join("time.png"),
+            (1000, 360),
+            &[
+                ("planning time [s]", pick(&|r| r.plan_time_s), blue),
+                ("execution wall time [s]", pick(&|r| r.sim_time_s), orange),
+            ],
+            &names,
+            2,
+        )?,
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_shipped_font_registers() {
+        assert!(
+            plotters::style::register_font(
+                "test-font",
+                plotters::style::FontStyle::Normal,
+                super::FONT
+            )
+            .is_ok()
+        );
+    }
+}

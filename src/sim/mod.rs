@@ -1,0 +1,199 @@
+//! Simulation in the loop: the backend trait, the scene a backend builds, per-finger
+//! impedance control, and the open-loop execution of a plan.
+
+pub mod execute;
+pub mod impedance;
+pub mod rapier;
+pub mod scene;
+
+use crate::world::JointAngles;
+use nalgebra::{Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+pub use scene::Scene;
+
+/// Why a simulator could not be made or used.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The backend named is not one dexplan has.
+    #[error("unknown simulator backend `{0}` (available: {available})", available = Backend::NAMES.join(", "))]
+    UnknownBackend(String),
+    /// The scene cannot be built by this backend.
+    #[error("the {backend} backend cannot build the scene: {reason}")]
+    Scene {
+        /// Backend name.
+        backend: &'static str,
+        /// What went wrong.
+        reason: String,
+    },
+}
+
+/// The simulator backends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// Rapier (rapier3d), native Rust; the default.
+    #[default]
+    Rapier,
+}
+
+impl Backend {
+    /// Names accepted on the command line.
+    pub const NAMES: [&'static str; 1] = ["rapier"];
+
+    /// The backend called `name`.
+    pub fn parse(name: &str) -> Result<Self, SimError> {
+        match name {
+            "rapier" => Ok(Backend::Rapier),
+            other => Err(SimError::UnknownBackend(other.to_string())),
+        }
+    }
+
+    /// Builds a simulator of this backend for `scene`.
+    pub fn build(
+        self,
+        scene: &Scene,
+        settings: &SimSettings,
+    ) -> Result<Box<dyn Simulator>, SimError> {
+        match self {
+            Backend::Rapier => Ok(Box::new(rapier::RapierSim::new(scene, settings)?)),
+        }
+    }
+}
+
+/// The object's state as the simulator sees it, world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectState {
+    /// Pose of the object frame (centre of mass).
+    pub pose: Isometry3<f64>,
+    /// Velocity of the centre [m/s].
+    pub velocity: Vector3<f64>,
+    /// Angular velocity [rad/s].
+    pub angular_velocity: Vector3<f64>,
+}
+
+/// A finger's joint state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointState {
+    /// Angles [rad].
+    pub q: JointAngles,
+    /// Rates [rad/s].
+    pub qd: Vector3<f64>,
+}
+
+/// What touches the object in a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactBody {
+    /// The ground.
+    Ground,
+    /// Finger c (0-based; any of its links).
+    Finger(usize),
+}
+
+/// An active contact on the object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimContact {
+    /// What touches the object.
+    pub with: ContactBody,
+    /// Contact point, world frame [m].
+    pub point: Point3<f64>,
+    /// Normal force on the object, world frame [N] (friction not included).
+    pub force: Vector3<f64>,
+}
+
+/// A physics engine that can run the scene: one object, the ground, N_c fingers.
+pub trait Simulator: Send {
+    /// The backend's name.
+    fn name(&self) -> &'static str;
+    /// Simulation time step [s].
+    fn dt(&self) -> f64;
+    /// Puts the object at rest at `object`, and each finger at rest at its joint angles.
+    fn reset(&mut self, object: &Isometry3<f64>, fingers: &[JointAngles]);
+    /// Joint torques for the next step, one vector per finger [N·m].
+    fn set_joint_torques(&mut self, torques: &[Vector3<f64>]);
+    /// Advances one time step.
+    fn step(&mut self);
+    /// The object's state.
+    fn object(&self) -> ObjectState;
+    /// Finger c's joint state.
+    fn finger(&self, c: usize) -> JointState;
+    /// Finger c's tip centre as the simulator places it [m].
+    fn tip(&self, c: usize) -> Point3<f64>;
+    /// The contacts on the object after the last step.
+    fn contacts(&self) -> Vec<SimContact>;
+}
+
+/// Settings of simulation and execution, the `[sim]` table of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSettings {
+    /// Simulation step [s] (default 0.001).
+    pub dt: f64,
+    /// Velocity-solver iterations of the contact solver (default 8; Rapier's own default
+    /// is 4).
+    pub solver_iterations: usize,
+    /// Time the scene settles before the plan starts [s] (default 1.0).
+    pub settle_s: f64,
+    /// Distance from a face, along its normal, where a free finger waits [m] (default 0.03).
+    pub standoff_m: f64,
+    /// Time a finger takes from its stand-off point to the face [s] (default 0.4).
+    pub approach_s: f64,
+    /// Time a finger takes to retreat to its stand-off point [s] (default 0.3).
+    pub retreat_s: f64,
+    /// How far the reference sits inside the face while in contact, so the tip keeps
+    /// pressing [m] (default 0.0).
+    pub press_m: f64,
+    /// The impedance controller.
+    pub impedance: impedance::Gains,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            dt: 1e-3,
+            solver_iterations: 8,
+            settle_s: 1.0,
+            standoff_m: 0.03,
+            approach_s: 0.4,
+            retreat_s: 0.3,
+            press_m: 0.0,
+            impedance: impedance::Gains::default(),
+        }
+    }
+}
+
+impl SimSettings {
+    /// Checks every value; on failure returns the field and why.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((field.to_string(), format!("{v}: must be a positive number")))
+            }
+        };
+        let non_negative = |field: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err((field.to_string(), format!("{v}: must not be negative")))
+            }
+        };
+        positive("dt", self.dt)?;
+        if self.dt > 0.01 {
+            return Err(("dt".into(), format!("{}: at most 0.01 s", self.dt)));
+        }
+        if self.solver_iterations == 0 {
+            return Err(("solver_iterations".into(), "must be at least 1".into()));
+        }
+        non_negative("settle_s", self.settle_s)?;
+        positive("standoff_m", self.standoff_m)?;
+        positive("approach_s", self.approach_s)?;
+        positive("retreat_s", self.retreat_s)?;
+        non_negative("press_m", self.press_m)?;
+        positive("impedance.stiffness", self.impedance.stiffness)?;
+        non_negative("impedance.damping", self.impedance.damping)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,280 @@
+//! Running scenarios end to end (plan, then execute in simulation, optionally recorded) and
+//! suites of them: results appended as JSON lines as each task finishes, so an interrupted
+//! suite keeps what it had and resumes where it stopped.
+
+use crate::plan::contact_plan::ContactPlan;
+use crate::plan::mcts::{SearchStatus, plan};
+use crate::plan::policy::PolicyValue;
+use crate::record::{RecordError, Recorder};
+use crate::scenario::ScenarioError;
+use crate::sim::execute::{Execution, execute};
+use crate::sim::{Backend, Scene, SimError};
+use crate::task::Task;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Why a scenario could not be run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The scenario is invalid.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The simulator could not be made.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The recording failed.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// Writing results failed.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// The line a task leaves in `results.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskResult {
+    /// Task name.
+    pub task: String,
+    /// Scenario file.
+    pub scenario: PathBuf,
+    /// Backend the plan was executed on.
+    pub backend: Backend,
+    /// Search status.
+    pub status: SearchStatus,
+    /// Evaluations the search used.
+    pub evaluations: usize,
+    /// Wall time of the search [s].
+    pub plan_time_s: f64,
+    /// The plan's integrated pose error [cm, deg] (NaN when no plan).
+    pub plan_error: [f64; 2],
+    /// The simulated final pose error [cm, deg] (NaN when not executed).
+    pub sim_error: [f64; 2],
+    /// The object ended 2 cm below its goal height.
+    pub dropped: bool,
+    /// The object ended 30° off its goal orientation.
+    pub knocked_over: bool,
+    /// RMS fingertip tracking error [m].
+    pub tracking_rms_m: f64,
+    /// Wall time of the execution [s].
+    pub sim_time_s: f64,
+    /// Simulated time per wall time.
+    pub realtime_factor: f64,
+    /// The recording, if one was written.
+    pub recording: Option<PathBuf>,
+}
+
+/// A planned and executed scenario.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The summary line.
+    pub result: TaskResult,
+    /// The plan (if the search produced one).
+    pub plan: Option<ContactPlan>,
+    /// The execution (if there was a plan).
+    pub execution: Option<Execution>,
+}
+
+/// Plans `task` with `policy` and executes the plan found (feasible or best) on `backend`;
+/// records to `record` when given.
+pub fn run_task(
+    task: &Task,
+    scenario: &Path,
+    policy: &dyn PolicyValue,
+    backend: Backend,
+    record: Option<&Path>,
+) -> Result<RunOutput, RunError> {
+    let outcome = plan(task, policy, &task.planner.mcts);
+    let mut recorder = record.map(|p| Recorder::create(p, task)).transpose()?;
+    let execution = match &outcome.plan {
+        Some(p) => {
+            if let Some(r) = recorder.as_mut() {
+                r.plan(p);
+            }
+            Some(execute_plan(task, p, backend, recorder.as_mut())?)
+        }
+        None => None,
+    };
+    let recording = recorder.map(Recorder::finish).transpose()?;
+    let nan = [f64::NAN; 2];
+    let result = TaskResult {
+        task: task.name.clone(),
+        scenario: scenario.to_path_buf(),
+        backend,
+        status: outcome.status,
+        evaluations: outcome.evaluations,
+        plan_time_s: outcome.times.total,
+        plan_error: outcome
+            .plan
+            .as_ref()
+            .map_or(nan, |p| [p.evaluation.error_cm, p.evaluation.error_deg]),
+        sim_error: execution
+            .as_ref()
+            .map_or(nan, |e| [e.error_cm, e.error_deg]),
+        dropped: execution.as_ref().is_some_and(|e| e.dropped),
+        knocked_over: execution.as_ref().is_some_and(|e| e.knocked_over),
+        tracking_rms_m: execution.as_ref().map_or(f64::NAN, |e| e.tracking_rms_m),
+        sim_time_s: execution.as_ref().map_or(0.0, |e| e.wall_time_s),
+        realtime_factor: execution.as_ref().map_or(0.0, |e| e.realtime_factor),
+        recording,
+    };
+    Ok(RunOutput {
+        result,
+        plan: outcome.plan,
+        execution,
+    })
+}
+
+/// Executes a plan of `task` on `backend`, feeding `recorder` if given.
+pub fn execute_plan(
+    task: &Task,
+    plan: &ContactPlan,
+    backend: Backend,
+    recorder: Option<&mut Recorder>,
+) -> Result<Execution, RunError> {
+    let scene = Scene::of(task);
+    let mut sim = backend.build(&scene, &task.sim)?;
+    let mut none = ();
+    let observer: &mut dyn crate::sim::execute::ExecutionObserver = match recorder {
+        Some(r) => r,
+        None => &mut none,
+    };
+    Ok(execute(
+        plan,
+        &scene.fingers,
+        sim.as_mut(),
+        &task.sim,
+        observer,
+    ))
+}
+
+/// Results already in a results file (for resuming); unreadable lines are skipped.
+pub fn read_results(path: &Path) -> Vec<TaskResult> {
+    std::fs::read_to_string(path)
+        .map(|t| {
+            t.lines()
+                .filter_map(|l| serde_json::from_str(l).ok())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Appends one result as a JSON line and flushes it to disk.
+pub fn append_result(path: &Path, result: &TaskResult) -> Result<(), RunError> {
+    let io = |source| RunError::Io {
+        file: path.to_path_buf(),
+        source,
+    };
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(io)?;
+    let line = serde_json::to_string(result).expect("results serialise");
+    writeln!(f, "{line}").map_err(io)?;
+    f.sync_data().map_err(io)
+}
+
+/// How to run a suite.
+#[derive(Debug, Clone)]
+pub struct SuiteOptions {
+    /// Backend to execute on.
+    pub backend: Backend,
+    /// Scenarios run in parallel.
+    pub threads: usize,
+    /// Output folder (results.jsonl, summary.md, plots, recordings).
+    pub out: PathBuf,
+    /// Write a recording per task into the output folder.
+    pub record: bool,
+}
+
+/// What happened to one scenario of a suite.
+#[derive(Debug)]
+pub enum SuiteEvent {
+    /// Already in the results file from an earlier run.
+    Resumed(TaskResult),
+    /// Run now.
+    Done(TaskResult),
+    /// Could not be run (the error names the scenario); the suite goes on.
+    Failed(PathBuf, RunError),
+}
+
+/// Runs every scenario of `scenarios` not yet in `out/results.jsonl` (planned with `policy`,
+/// executed on the backend), appending each result as soon as it is done; `on_event` sees every
+/// scenario (for progress). Returns the results in suite order.
+pub fn run_suite(
+    scenarios: &[PathBuf],
+    policy: &dyn PolicyValue,
+    options: &SuiteOptions,
+    on_event: &mut dyn FnMut(&SuiteEvent),
+) -> Result<Vec<TaskResult>, RunError> {
+    std::fs::create_dir_all(&options.out).map_err(|source| RunError::Io {
+        file: options.out.clone(),
+        source,
+    })?;
+    let results_file = options.out.join("results.jsonl");
+    let earlier = read_results(&results_file);
+    let mut done: Vec<Option<TaskResult>> = scenarios
+        .iter()
+        .map(|s| {
+            earlier
+                .iter()
+                .find(|r| &r.scenario == s && r.backend == options.backend)
+                .cloned()
+        })
+        .collect();
+    for r in done.iter().flatten() {
+        on_event(&SuiteEvent::Resumed(r.clone()));
+    }
+    let todo: Vec<usize> = (0..scenarios.len())
+        .filter(|&i| done[i].is_none())
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<TaskResult, RunError>)>();
+    std::thread::scope(|scope| -> Result<(), RunError> {
+        for _ in 0..options.threads.max(1).min(todo.len().max(1)) {
+            let tx = tx.clone();
+            let (todo, next) = (&todo, &next);
+            scope.spawn(move || {
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(&i) = todo.get(k) else { break };
+                    let path = &scenarios[i];
+                    let result = Task::load(path).map_err(RunError::from).and_then(|task| {
+                        let record = options
+                            .record
+                            .then(|| options.out.join(format!("{}.rrd", file_stem(path))));
+                        run_task(&task, path, policy, options.backend, record.as_deref())
+                            .map(|o| o.result)
+                    });
+                    if tx.send((i, result)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        for (i, result) in rx {
+            match result {
+                Ok(r) => {
+                    append_result(&results_file, &r)?;
+                    on_event(&SuiteEvent::Done(r.clone()));
+                    done[i] = Some(r);
+                }
+                Err(e) => on_event(&SuiteEvent::Failed(scenarios[i].clone(), e)),
+            }
+        }
+        Ok(())
+    })?;
+    Ok(done.into_iter().flatten().collect())
+}
+
+fn file_stem(path: &Path) -> String {
+    path.file_stem()
+        .map_or("task".into(), |s| s.to_string_lossy().into_owned())
+}

@@ -1,0 +1,137 @@
+//! The Rapier backend on its own: a cube resting on the ground stays put, a finger under
+//! impedance control reaches a fixed target in free space, and the same joint angles give the
+//! same tip position in the kinematics and in the simulator.
+
+mod common;
+
+use dexplan::sim::impedance::{TipReference, torques};
+use dexplan::sim::{Backend, Scene, SimSettings, Simulator};
+use dexplan::world::{IkSettings, JointAngles};
+use nalgebra::{Point3, Vector3};
+
+fn rapier(scene: &Scene) -> Box<dyn Simulator> {
+    Backend::Rapier
+        .build(scene, &SimSettings::default())
+        .unwrap()
+}
+
+/// Holds every finger at `targets` with the impedance controller for `seconds`.
+fn hold(sim: &mut dyn Simulator, scene: &Scene, targets: &[Point3<f64>], seconds: f64) {
+    let steps = (seconds / sim.dt()).round() as usize;
+    let gains = SimSettings::default().impedance;
+    for _ in 0..steps {
+        let tau: Vec<Vector3<f64>> = scene
+            .fingers
+            .iter()
+            .enumerate()
+            .map(|(c, f)| {
+                let js = sim.finger(c);
+                let r = TipReference {
+                    position: targets[c],
+                    velocity: Vector3::zeros(),
+                    force: Vector3::zeros(),
+                };
+                torques(f, &gains, &js.q, &js.qd, &r)
+            })
+            .collect();
+        sim.set_joint_torques(&tau);
+        sim.step();
+    }
+}
+
+fn home(scene: &Scene) -> (Vec<JointAngles>, Vec<Point3<f64>>) {
+    let q: Vec<JointAngles> = scene
+        .fingers
+        .iter()
+        .map(|f| f.clamp(&IkSettings::default().default_posture))
+        .collect();
+    let tips = scene
+        .fingers
+        .iter()
+        .zip(&q)
+        .map(|(f, q)| f.tip(q))
+        .collect();
+    (q, tips)
+}
+
+#[test]
+fn a_resting_cube_stays_put_for_five_seconds() {
+    let scene = Scene::of(&common::primitive("S"));
+    let mut sim = rapier(&scene);
+    let (q, tips) = home(&scene);
+    sim.reset(&scene.start, &q);
+    // Let contact settle for 0.1 s, then measure the drift over 5 s.
+    hold(sim.as_mut(), &scene, &tips, 0.1);
+    let before = sim.object().pose;
+    hold(sim.as_mut(), &scene, &tips, 5.0);
+    let after = sim.object().pose;
+    let drift = (after.translation.vector - before.translation.vector).norm();
+    let turn = after.rotation.angle_to(&before.rotation).to_degrees();
+    println!(
+        "drift {:.3} mm, {turn:.4} deg; resting height {:.4} m",
+        drift * 1e3,
+        after.translation.vector.z
+    );
+    assert!(drift <= 1e-3, "drift {drift} m");
+    assert!(turn <= 0.1, "turned {turn} deg");
+    // Resting on the ground: the centre half a side above it (Rapier's contact skin allowed).
+    assert!((after.translation.vector.z - 0.05).abs() < 2e-3);
+}
+
+#[test]
+fn a_finger_reaches_a_fixed_target_in_free_space() {
+    let scene = Scene::of(&common::primitive("S"));
+    let mut sim = rapier(&scene);
+    let (q, tips) = home(&scene);
+    sim.reset(&scene.start, &q);
+    // 4 cm out and 3 cm down from home, away from the cube.
+    let targets: Vec<Point3<f64>> = tips
+        .iter()
+        .map(|t| t + Vector3::new(0.0, -0.04 * t.y.signum(), -0.03))
+        .collect();
+    hold(sim.as_mut(), &scene, &targets, 2.0);
+    for (c, f) in scene.fingers.iter().enumerate() {
+        let tip = f.tip(&sim.finger(c).q);
+        let e = (tip - targets[c]).norm();
+        println!("finger {c}: tracking error {:.2} mm", e * 1e3);
+        // With exact gravity compensation the only steady error is what P = 100 N/m leaves
+        // against unmodelled effects (the multibody's joint-limit and contact softness):
+        // 2 mm allows 0.2 N of them.
+        assert!(e < 2e-3, "finger {c}: {e} m");
+    }
+}
+
+#[test]
+fn simulator_and_kinematics_agree_on_the_tip() {
+    // The same model file: the simulator's tip body (built from link frames and joint
+    // origins) against the kinematics' tip (built from the folded joint chain), at random
+    // joint angles, after a step with the joints held still.
+    use rand::{Rng, SeedableRng};
+    let scene = Scene::of(&common::primitive("S"));
+    let mut sim = rapier(&scene);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    for _ in 0..10 {
+        let qs: Vec<JointAngles> = scene
+            .fingers
+            .iter()
+            .map(|_| {
+                JointAngles::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-2.5..-0.5),
+                )
+            })
+            .collect();
+        sim.reset(&scene.start, &qs);
+        for (c, f) in scene.fingers.iter().enumerate() {
+            let read = sim.finger(c).q;
+            assert!(
+                (read - qs[c]).norm() < 1e-5,
+                "finger {c}: read back {read} for {}",
+                qs[c]
+            );
+            let e = (sim.tip(c) - f.tip(&qs[c])).norm();
+            assert!(e < 1e-3, "finger {c}: tips {e} m apart");
+        }
+    }
+}
