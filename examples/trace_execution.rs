@@ -51,10 +51,14 @@ impl ExecutionObserver for Trace {
 }
 
 fn main() -> anyhow::Result<()> {
-    let path = std::env::args().nth(1).expect("a scenario path");
+    let path = std::env::args()
+        .nth(1)
+        .ok_or_else(|| anyhow::anyhow!("usage: cargo run --example trace_execution -- SCENARIO"))?;
     let task = Task::load(std::path::Path::new(&path))?;
     let outcome = plan(&task, &Uniform, &task.planner.mcts);
-    let p = outcome.plan.expect("a plan");
+    let p = outcome
+        .plan
+        .ok_or_else(|| anyhow::anyhow!("{path}: the search found no plan to execute"))?;
     println!("sequence {}", p.contact_sequence().to_text());
     let scene = Scene::of(&task);
     let mut sim = Backend::Rapier.build(&scene, &task.sim)?;

@@ -202,6 +202,11 @@ fn is_suite(path: &Path) -> Result<bool> {
 }
 
 fn main() -> ExitCode {
+    // Die quietly when the reader of our output goes away (`dexplan … | head`).
+    // SAFETY: restoring the default disposition of SIGPIPE before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
@@ -398,17 +403,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 record,
             };
             let mut failures = 0;
+            let say = |line: String| bar.suspend(|| println!("{line}"));
             let results = run_suite(&suite_def.scenarios, &Uniform, &options, &mut |event| {
                 match event {
-                    SuiteEvent::Resumed(r) => bar.println(format!(
+                    SuiteEvent::Resumed(r) => say(format!(
                         "{} (resumed from {})",
                         result_line(r),
                         results_file.display()
                     )),
-                    SuiteEvent::Done(r) => bar.println(result_line(r)),
+                    SuiteEvent::Done(r) => say(result_line(r)),
                     SuiteEvent::Failed(path, e) => {
                         failures += 1;
-                        bar.println(format!("{}: failed: {e}", path.display()));
+                        say(format!("{}: failed: {e}", path.display()));
                     }
                 }
                 bar.inc(1);
@@ -497,18 +503,21 @@ fn record_plan(path: Option<&Path>, task: &Task, plan: &ContactPlan) -> Result<(
 
 fn result_line(r: &TaskResult) -> String {
     format!(
-        "{}: {:?} after {} evaluations ({:.2} s); plan error {:.2} cm, {:.2} deg; simulated ({:?}) {:.2} cm, {:.2} deg{}{}",
+        "{}: {:?} after {} evaluations ({:.2} s), {} plan(s) executed, kept {}: plan error {:.2} cm, {:.2} deg; simulated ({:?}) {:.2} cm, {:.2} deg{}{}{}",
         r.task,
         r.status,
         r.evaluations,
         r.plan_time_s,
+        r.plans_executed,
+        r.sequence.as_deref().unwrap_or("none"),
         r.plan_error[0],
         r.plan_error[1],
         r.backend,
         r.sim_error[0],
         r.sim_error[1],
         if r.dropped { ", dropped" } else { "" },
-        if r.knocked_over { ", knocked over" } else { "" }
+        if r.knocked_over { ", knocked over" } else { "" },
+        if r.accepted { "" } else { " (not accepted)" }
     )
 }
 

@@ -3,7 +3,7 @@
 //! suite keeps what it had and resumes where it stopped.
 
 use crate::plan::contact_plan::ContactPlan;
-use crate::plan::mcts::{SearchStatus, plan};
+use crate::plan::mcts::{Search, SearchStatus};
 use crate::plan::policy::PolicyValue;
 use crate::record::{RecordError, Recorder};
 use crate::scenario::ScenarioError;
@@ -49,6 +49,14 @@ pub struct TaskResult {
     pub status: SearchStatus,
     /// Evaluations the search used.
     pub evaluations: usize,
+    /// Feasible plans the search found.
+    pub feasible_plans: usize,
+    /// Plans executed in simulation.
+    pub plans_executed: usize,
+    /// The kept execution ended within the scenario's acceptance.
+    pub accepted: bool,
+    /// The kept plan's contact sequence.
+    pub sequence: Option<String>,
     /// Wall time of the search [s].
     pub plan_time_s: f64,
     /// The plan's integrated pose error [cm, deg] (NaN when no plan).
@@ -61,7 +69,7 @@ pub struct TaskResult {
     pub knocked_over: bool,
     /// RMS fingertip tracking error [m].
     pub tracking_rms_m: f64,
-    /// Wall time of the execution [s].
+    /// Wall time of the kept execution [s].
     pub sim_time_s: f64,
     /// Simulated time per wall time.
     pub realtime_factor: f64,
@@ -80,8 +88,12 @@ pub struct RunOutput {
     pub execution: Option<Execution>,
 }
 
-/// Plans `task` with `policy` and executes the plan found (feasible or best) on `backend`;
-/// records to `record` when given.
+/// Plans `task` with `policy` and proves the plans in simulation: each feasible plan the search
+/// yields is executed on `backend` until one ends within the scenario's acceptance
+/// (`[sim] accept_cm`, `accept_deg`) or `max_plans` have been tried; the best execution is
+/// kept. Without a feasible plan, the search's best plan is executed once. Records the kept
+/// plan and its execution to `record` when given. The planner never sees the simulator: the
+/// loop only asks it for its next feasible plan.
 pub fn run_task(
     task: &Task,
     scenario: &Path,
@@ -89,28 +101,59 @@ pub fn run_task(
     backend: Backend,
     record: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
-    let outcome = plan(task, policy, &task.planner.mcts);
-    let mut recorder = record.map(|p| Recorder::create(p, task)).transpose()?;
-    let execution = match &outcome.plan {
-        Some(p) => {
-            if let Some(r) = recorder.as_mut() {
-                r.plan(p);
-            }
-            Some(execute_plan(task, p, backend, recorder.as_mut())?)
+    let mut search = Search::new(task, policy, task.planner.mcts.clone());
+    let accept =
+        |e: &Execution| e.error_cm <= task.sim.accept_cm && e.error_deg <= task.sim.accept_deg;
+    let mut kept: Option<(ContactPlan, Execution)> = None;
+    let mut executed = 0;
+    while executed < task.sim.max_plans {
+        let Some(plan) = search.next_feasible() else {
+            break;
+        };
+        let execution = execute_plan(task, &plan, backend, None)?;
+        executed += 1;
+        let ok = accept(&execution);
+        let better = kept
+            .as_ref()
+            .is_none_or(|(_, k)| execution.final_error.distance < k.final_error.distance);
+        if better {
+            kept = Some((plan, execution));
         }
-        None => None,
+        if ok {
+            break;
+        }
+    }
+    let outcome = search.outcome();
+    if let (None, Some(plan)) = (&kept, &outcome.plan) {
+        let execution = execute_plan(task, plan, backend, None)?;
+        executed += 1;
+        kept = Some((plan.clone(), execution));
+    }
+    let recording = match (record, &kept) {
+        (Some(path), Some((plan, _))) => {
+            let mut recorder = Recorder::create(path, task)?;
+            recorder.plan(plan);
+            execute_plan(task, plan, backend, Some(&mut recorder))?;
+            Some(recorder.finish()?)
+        }
+        _ => None,
     };
-    let recording = recorder.map(Recorder::finish).transpose()?;
     let nan = [f64::NAN; 2];
+    let (plan, execution) = match kept {
+        Some((p, e)) => (Some(p), Some(e)),
+        None => (None, None),
+    };
     let result = TaskResult {
         task: task.name.clone(),
         scenario: scenario.to_path_buf(),
         backend,
         status: outcome.status,
         evaluations: outcome.evaluations,
+        feasible_plans: search.feasible_found(),
+        plans_executed: executed,
+        accepted: execution.as_ref().is_some_and(accept),
         plan_time_s: outcome.times.total,
-        plan_error: outcome
-            .plan
+        plan_error: plan
             .as_ref()
             .map_or(nan, |p| [p.evaluation.error_cm, p.evaluation.error_deg]),
         sim_error: execution
@@ -121,11 +164,12 @@ pub fn run_task(
         tracking_rms_m: execution.as_ref().map_or(f64::NAN, |e| e.tracking_rms_m),
         sim_time_s: execution.as_ref().map_or(0.0, |e| e.wall_time_s),
         realtime_factor: execution.as_ref().map_or(0.0, |e| e.realtime_factor),
+        sequence: plan.as_ref().map(|p| p.contact_sequence().to_text()),
         recording,
     };
     Ok(RunOutput {
         result,
-        plan: outcome.plan,
+        plan,
         execution,
     })
 }

@@ -10,13 +10,15 @@ use dexplan::plan::sequence::ContactSequence;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 /// Sequences chosen by hand: push −y to slide +y; push −y off-centre and hold +x to turn while
-/// sliding; hold ±x to rotate; pinch ±y to lift; push −x high to pivot about the +x edge.
+/// sliding; hold ±x to rotate; pinch ±y to lift; push −x and hold +y to pivot about the +x
+/// edge (with the default 1 N floor on every ground normal force a lone push on −x cannot
+/// balance the pivot's torque: that sequence stalls).
 const HAND: [(&str, &str); 5] = [
     ("S", "3,0 3,0 3,0 3,0 3,0 3,0"),
     ("SC", "3,0 3,2 3,2 3,2 3,2 3,2"),
     ("R", "1,2 1,2 1,2 1,2 1,2 1,2"),
     ("L", "3,4 3,4 3,4 3,4 3,4 3,4"),
-    ("P", "1,0 1,0 1,0 1,0 1,0 1,0"),
+    ("P", "1,4 1,4 1,4 1,4 1,4 1,4"),
 ];
 
 fn v(a: &[f64; 3]) -> Vector3<f64> {
@@ -93,13 +95,19 @@ fn balance(plan: &ContactPlan) -> (f64, f64) {
 
 #[test]
 fn hand_picked_sequences_are_feasible_and_physically_consistent() {
-    for (name, text) in HAND {
-        let task = common::primitive(name);
+    // Both with the default early stop at the first feasible iterate and run to convergence
+    // of the locations too.
+    for (name, text, stop_when_feasible) in HAND
+        .iter()
+        .flat_map(|&(n, t)| [(n, t, true), (n, t, false)])
+    {
+        let mut task = common::primitive(name);
+        task.planner.admm.stop_when_feasible = stop_when_feasible;
         let seq = ContactSequence::parse(text, 2).unwrap();
         let plan = evaluate(&task, &seq).unwrap();
         let e = &plan.evaluation;
         println!(
-            "{name}: {:?} in {} iterations, D = {:.5} ({:.3} cm, {:.3} deg), {:.1} ms",
+            "{name} (stop when feasible: {stop_when_feasible}): {:?} in {} iterations, D = {:.5} ({:.3} cm, {:.3} deg), {:.1} ms",
             e.admm_status,
             e.admm_iterations,
             e.distance,
@@ -107,7 +115,15 @@ fn hand_picked_sequences_are_feasible_and_physically_consistent() {
             e.error_deg,
             e.wall_time_s * 1e3
         );
-        assert_eq!(e.admm_status, AdmmStatus::Converged, "{name}");
+        if stop_when_feasible {
+            assert!(
+                matches!(e.admm_status, AdmmStatus::Converged | AdmmStatus::Feasible),
+                "{name}: {:?}",
+                e.admm_status
+            );
+        } else {
+            assert_eq!(e.admm_status, AdmmStatus::Converged, "{name}");
+        }
         let (fres, tres) = balance(&plan);
         assert!(fres <= 1e-6, "{name}: force residual {fres}");
         assert!(tres <= 1e-6, "{name}: torque residual {tres}");

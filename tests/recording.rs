@@ -62,16 +62,17 @@ fn run_and_plan_recordings_verify_with_the_rerun_command() {
             .output()
             .expect("rerun runs");
         assert!(
-            v.status.success(),
+            v.status.success()
+                && String::from_utf8_lossy(&v.stderr).contains("verified without error"),
             "{}: {}{}",
             file.display(),
             String::from_utf8_lossy(&v.stdout),
             String::from_utf8_lossy(&v.stderr)
         );
     }
-    // The execution recording holds the sim_time timeline and the scene's entities.
+    // The execution recording holds both timelines and the scene's entities.
     let stats = Command::new(rerun())
-        .args(["rrd", "print", "--verbose"])
+        .args(["rrd", "stats"])
         .arg(&run_rrd)
         .output()
         .expect("rerun runs");

@@ -17,7 +17,7 @@ use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, HashSet};
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::Instant;
 
 /// Search settings, the `[planner.mcts]` table of a scenario.
@@ -210,6 +210,19 @@ pub struct Search<'a> {
     stats: SearchStats,
     legal_sums: Vec<(f64, usize)>,
     ik_time: f64,
+    /// Wall time spent in `next_feasible` [s].
+    run_time: f64,
+    /// Wall time of evaluations [s].
+    eval_time: f64,
+    /// Every evaluated sequence with its reward.
+    evaluated: Vec<(ContactSequence, f64)>,
+    /// Feasible plans found but not yet returned.
+    queue: VecDeque<ContactPlan>,
+    first_feasible: Option<ContactPlan>,
+    best: Option<ContactPlan>,
+    feasible: usize,
+    /// Why the search cannot go on, once it cannot.
+    end: Option<SearchStatus>,
 }
 
 impl<'a> Search<'a> {
@@ -242,6 +255,14 @@ impl<'a> Search<'a> {
             stats: SearchStats::default(),
             legal_sums: vec![(0.0, 0); depth + 1],
             ik_time,
+            run_time: 0.0,
+            eval_time: 0.0,
+            evaluated: Vec::new(),
+            queue: VecDeque::new(),
+            first_feasible: None,
+            best: None,
+            feasible: 0,
+            end: None,
         }
     }
 
@@ -495,22 +516,36 @@ impl<'a> Search<'a> {
 
     /// Runs the search to the first feasible sequence, the budget, or exhaustion.
     pub fn run(mut self) -> SearchOutcome {
+        self.next_feasible();
+        self.outcome()
+    }
+
+    /// Searches on to the next feasible plan not returned before (the memo keeps every
+    /// sequence evaluated once); `None` when the budget is spent or no legal sequence is left.
+    pub fn next_feasible(&mut self) -> Option<ContactPlan> {
         let t0 = Instant::now();
-        let mut eval_time = 0.0;
-        let mut evaluated: Vec<(ContactSequence, f64)> = Vec::new();
-        let mut found: Option<ContactPlan> = None;
-        let mut best: Option<ContactPlan> = None;
+        let found = self.search_feasible();
+        self.run_time += t0.elapsed().as_secs_f64();
+        found
+    }
+
+    fn search_feasible(&mut self) -> Option<ContactPlan> {
         let budget = self.settings.budget;
-        let mut status = SearchStatus::NoLegalSequence;
-        'rounds: loop {
-            if evaluated.len() >= budget {
-                status = SearchStatus::BudgetExhausted;
-                break;
+        loop {
+            if let Some(p) = self.queue.pop_front() {
+                return Some(p);
+            }
+            if self.end.is_some() {
+                return None;
+            }
+            if self.evaluated.len() >= budget {
+                self.end = Some(SearchStatus::BudgetExhausted);
+                continue;
             }
             // Select up to `threads` leaves that need evaluations.
             let mut batch: Vec<(usize, Job)> = Vec::new();
             let mut jobs = 0;
-            while jobs < self.settings.threads && evaluated.len() + jobs < budget {
+            while jobs < self.settings.threads && self.evaluated.len() + jobs < budget {
                 let Some(leaf) = self.select() else { break };
                 let job = self.prepare(leaf);
                 if matches!(job, Job::Evaluate { .. }) {
@@ -519,11 +554,12 @@ impl<'a> Search<'a> {
                 batch.push((leaf, job));
             }
             if batch.is_empty() {
-                break 'rounds;
+                self.end = Some(SearchStatus::NoLegalSequence);
+                continue;
             }
             let te = Instant::now();
             let plans = self.evaluate_batch(&batch);
-            eval_time += te.elapsed().as_secs_f64();
+            self.eval_time += te.elapsed().as_secs_f64();
             self.pending.clear();
             let mut plans = plans.into_iter();
             // Evaluated sequences first (in selection order), so pending ones can be read
@@ -537,15 +573,18 @@ impl<'a> Search<'a> {
                         let plan = plans.next().expect("one plan per evaluation job");
                         let r = plan.evaluation.reward;
                         self.memo.insert(sequence.modes.clone(), r);
-                        evaluated.push((sequence.clone(), r));
-                        if plan.evaluation.feasible && found.is_none() {
-                            found = Some(plan.clone());
+                        self.evaluated.push((sequence.clone(), r));
+                        if plan.evaluation.feasible {
+                            self.feasible += 1;
+                            self.first_feasible.get_or_insert_with(|| plan.clone());
+                            self.queue.push_back(plan.clone());
                         }
-                        let better = best
+                        let better = self
+                            .best
                             .as_ref()
                             .is_none_or(|b| plan.evaluation.distance < b.evaluation.distance);
                         if better {
-                            best = Some(plan);
+                            self.best = Some(plan);
                         }
                         Some(floor.max(r))
                     }
@@ -559,16 +598,20 @@ impl<'a> Search<'a> {
                 });
                 self.backup(leaf, value);
             }
-            if found.is_some() {
-                status = SearchStatus::Found;
-                break;
-            }
         }
-        if found.is_none() && status != SearchStatus::BudgetExhausted {
-            status = SearchStatus::NoLegalSequence;
-        }
-        self.stats.nodes = self.nodes.len();
-        self.stats.legal_actions_by_depth = self
+    }
+
+    /// The outcome so far: `Found` once any feasible plan was found (the plan is the first
+    /// one), else how the search ended (or `BudgetExhausted` while it could go on).
+    pub fn outcome(&self) -> SearchOutcome {
+        let status = if self.first_feasible.is_some() {
+            SearchStatus::Found
+        } else {
+            self.end.unwrap_or(SearchStatus::BudgetExhausted)
+        };
+        let mut stats = self.stats.clone();
+        stats.nodes = self.nodes.len();
+        stats.legal_actions_by_depth = self
             .legal_sums
             .iter()
             .map(|&(s, n)| if n > 0 { s / n as f64 } else { 0.0 })
@@ -577,21 +620,26 @@ impl<'a> Search<'a> {
             .legal_sums
             .iter()
             .fold((0.0, 0), |(s, c), &(a, b)| (s + a, c + b));
-        self.stats.legal_actions_mean = if count > 0 { sum / count as f64 } else { 0.0 };
-        let total = t0.elapsed().as_secs_f64() + self.ik_time;
+        stats.legal_actions_mean = if count > 0 { sum / count as f64 } else { 0.0 };
+        let total = self.run_time + self.ik_time;
         SearchOutcome {
             status,
-            evaluations: evaluated.len(),
-            plan: found.or(best),
+            evaluations: self.evaluated.len(),
+            plan: self.first_feasible.clone().or_else(|| self.best.clone()),
             times: SearchTimes {
                 total,
                 ik: self.ik_time,
-                evaluation: eval_time,
-                search: total - self.ik_time - eval_time,
+                evaluation: self.eval_time,
+                search: total - self.ik_time - self.eval_time,
             },
-            stats: self.stats,
-            evaluated,
+            stats,
+            evaluated: self.evaluated.clone(),
         }
+    }
+
+    /// Feasible plans found so far.
+    pub fn feasible_found(&self) -> usize {
+        self.feasible
     }
 
     /// Evaluates the batch's jobs, in parallel when there are several.

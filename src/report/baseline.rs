@@ -79,9 +79,10 @@ impl Baseline {
                     return Some(format!("{}: no baseline", r.task));
                 };
                 let [cm, deg] = r.sim_error;
-                let worse_cm = !(cm <= b.sim_error[0] + TOLERANCE_CM);
-                let worse_deg = !(deg <= b.sim_error[1] + TOLERANCE_DEG);
-                (worse_cm || worse_deg).then(|| {
+                // NaN (no execution) is never within.
+                let within =
+                    cm <= b.sim_error[0] + TOLERANCE_CM && deg <= b.sim_error[1] + TOLERANCE_DEG;
+                (!within).then(|| {
                     format!(
                         "{}: simulated error {cm:.2} cm, {deg:.2} deg against baseline {:.2} cm, {:.2} deg (+{TOLERANCE_CM} cm, +{TOLERANCE_DEG} deg allowed)",
                         r.task, b.sim_error[0], b.sim_error[1]

@@ -146,19 +146,29 @@ pub struct SimSettings {
     pub press_m: f64,
     /// The impedance controller.
     pub impedance: impedance::Gains,
+    /// A simulated execution is accepted when it ends within this position error [cm]
+    /// (default 2).
+    pub accept_cm: f64,
+    /// … and this angle error [deg] (default 10).
+    pub accept_deg: f64,
+    /// Feasible plans tried in simulation before keeping the best one (default 8).
+    pub max_plans: usize,
 }
 
 impl Default for SimSettings {
     fn default() -> Self {
         Self {
             dt: 1e-3,
-            solver_iterations: 8,
+            solver_iterations: 2,
             settle_s: 1.0,
             standoff_m: 0.03,
             approach_s: 0.4,
             retreat_s: 0.3,
             press_m: 0.0,
             impedance: impedance::Gains::default(),
+            accept_cm: 2.0,
+            accept_deg: 10.0,
+            max_plans: 8,
         }
     }
 }
@@ -194,6 +204,11 @@ impl SimSettings {
         non_negative("press_m", self.press_m)?;
         positive("impedance.stiffness", self.impedance.stiffness)?;
         non_negative("impedance.damping", self.impedance.damping)?;
+        positive("accept_cm", self.accept_cm)?;
+        positive("accept_deg", self.accept_deg)?;
+        if self.max_plans == 0 {
+            return Err(("max_plans".into(), "must be at least 1".into()));
+        }
         Ok(())
     }
 }

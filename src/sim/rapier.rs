@@ -94,8 +94,10 @@ impl RapierSim {
         object_pose: &Isometry3<f64>,
         q: &[JointAngles],
     ) -> Result<Self, SimError> {
-        let mut world = PhysicsWorld::default();
-        world.gravity = v32(&GRAVITY);
+        let mut world = PhysicsWorld {
+            gravity: v32(&GRAVITY),
+            ..PhysicsWorld::default()
+        };
         world.integration_parameters.dt = settings.dt as f32;
         world.integration_parameters.num_solver_iterations = settings.solver_iterations;
         world.integration_parameters.max_ccd_substeps = 0;

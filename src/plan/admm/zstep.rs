@@ -360,7 +360,9 @@ mod tests {
             r[j] = x;
             r
         };
-        let mu = task.object.mu;
+        let narrow = 1.0 - settings.friction_margin;
+        let mu = task.object.mu * narrow;
+        let floor = settings.min_ground_normal;
         for f in &s.fingers {
             for i in 0..3 {
                 nonneg.push((unit(at(f.var) + i, 1.0), settings.max_force));
@@ -379,9 +381,10 @@ mod tests {
         }
         for g in &s.ground {
             match g.sliding {
-                Some(_) => nonneg.push((unit(at(g.var), -1.0), 0.0)),
+                Some(_) => nonneg.push((unit(at(g.var), -1.0), -floor)),
                 None => {
-                    cones.push((unit(at(g.var) + 2, -task.ground.mu), 0.0));
+                    nonneg.push((unit(at(g.var) + 2, -1.0), -floor));
+                    cones.push((unit(at(g.var) + 2, -task.ground.mu * narrow), 0.0));
                     cones.push((unit(at(g.var), -1.0), 0.0));
                     cones.push((unit(at(g.var) + 1, -1.0), 0.0));
                 }
