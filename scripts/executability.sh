@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Measures what makes plans executable: the primitive suite planned and executed on Rapier
+# under several optimiser and harness settings (each a TOML snippet appended to every
+# primitive scenario), one suite run per setting. Writes reports/executability.md.
+# Run: bash scripts/executability.sh   (about a minute after the build)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --quiet
+work=$(mktemp -d)
+report=reports/executability.md
+declare -a names=(
+  "no margins, first feasible plan only"
+  "friction margin 0.3, first feasible plan only"
+  "friction margin 0.3, ground floor 1 N, first feasible plan only"
+  "friction margin 0.3, ground floor 1 N, up to 8 plans tried (the defaults)"
+  "the defaults with stiffer impedance (P = 500 N/m, D = 10 N·s/m)"
+)
+declare -a snippets=(
+  '[planner.admm]\nfriction_margin = 0.0\nmin_ground_normal = 0.0\n[sim]\nmax_plans = 1\n'
+  '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 0.0\n[sim]\nmax_plans = 1\n'
+  '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 1.0\n[sim]\nmax_plans = 1\n'
+  ''
+  '[sim.impedance]\nstiffness = 500.0\ndamping = 10.0\n'
+)
+{
+  echo "# What makes a plan executable (Rapier, open loop)"
+  echo
+  echo "Each row: the five Table II primitives planned (seed 0, untrained search) and executed"
+  echo "open-loop on Rapier; simulated final error [cm, °] per task, and how many of the five end"
+  echo "within 2 cm and 10°. Regenerate: \`bash scripts/executability.sh\`."
+  echo
+  echo "Machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores, $(date -u +%F)"
+  echo
+  echo "| setting | S | SC | R | L | P | within 2 cm, 10° |"
+  echo "|---|---|---|---|---|---|---|"
+} > "$report"
+for i in "${!names[@]}"; do
+  dir="$work/$i"
+  mkdir -p "$dir"
+  for t in S SC R L P; do
+    cp "scenarios/primitives/$t.toml" "$dir/$t.toml"
+    printf "${snippets[$i]}" >> "$dir/$t.toml"
+  done
+  printf 'scenarios = ["S.toml", "SC.toml", "R.toml", "L.toml", "P.toml"]\n' > "$dir/suite.toml"
+  ./target/debug/dexplan suite "$dir/suite.toml" --out "$dir/out" --fresh > "$dir/log.txt"
+  python3 - "$dir/out/results.jsonl" "${names[$i]}" >> "$report" <<'PY'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+by = {r["task"]: r for r in rows}
+cells, ok = [], 0
+for t in ["S", "SC", "R", "L", "P"]:
+    cm, deg = by[t]["sim_error"]
+    good = cm <= 2.0 and deg <= 10.0
+    ok += good
+    tried = by[t]["plans_executed"]
+    cells.append(f"{cm:.2f}, {deg:.1f}" + (f" ({tried} tried)" if tried > 1 else ""))
+print(f"| {sys.argv[2]} | " + " | ".join(cells) + f" | {ok}/5 |")
+PY
+done
+rm -rf "$work"
+echo "written $report"
