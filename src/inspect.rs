@@ -56,7 +56,7 @@ pub struct InspectReport {
 impl InspectReport {
     /// Builds the report (solves the reachability IK).
     pub fn new(task: &Task) -> Self {
-        let reach = Reachability::compute(task);
+        let reach = task.reachability().clone();
         let traj = &task.trajectory;
         let modes = (0..traj.modes())
             .map(|n| {

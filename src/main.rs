@@ -456,15 +456,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             let suite_def = Suite::load(&suite)?;
             let mut runs = Vec::new();
-            for path in &suite_def.scenarios {
-                let task = Task::load(path)?;
-                let mine = table3::run_seeds(&task, &Uniform, &task.planner.mcts, seeds);
-                let s = table3::Summary::of(&mine);
-                println!(
-                    "{}: {}/{} found, {:.1} evaluations on average ({} worst), {:.3} s on average",
-                    task.name, s.success, s.runs, s.evals.0, s.evals.1, s.time.0
-                );
-                runs.extend(mine);
+            for constraints in table3::Constraints::ALL {
+                println!("{}:", constraints.label());
+                for path in &suite_def.scenarios {
+                    let task = Task::load(path)?;
+                    let mine = table3::run_seeds(&task, constraints, &Uniform, seeds);
+                    let s = table3::Summary::of(&mine);
+                    println!(
+                        "  {}: {}/{} found, {:.1} evaluations on average ({} worst), {:.3} s on average",
+                        task.name, s.success, s.runs, s.evals.0, s.evals.1, s.time.0
+                    );
+                    runs.extend(mine);
+                }
             }
             let command = format!(
                 "cargo run -- table3 --suite {} --seeds {seeds} --out {}",

@@ -2,11 +2,13 @@
 
 use crate::motion::{Goal, Trajectory, desired_wrench};
 use crate::plan::PlannerSettings;
+use crate::plan::reach::Reachability;
 use crate::scenario::{ScenarioError, ScenarioFile};
 use crate::sim::SimSettings;
 use crate::world::{BoxObject, Finger, Ground, GroundContact, Region};
 use nalgebra::{Isometry3, Point3, Vector3};
 use std::path::Path;
+use std::sync::OnceLock;
 
 /// The parts a task is assembled from (see [`Task`] for their meaning).
 #[derive(Debug, Clone)]
@@ -64,6 +66,8 @@ pub struct Task {
     pub ground_contacts: Vec<Vec<GroundContact>>,
     /// Desired force [N] and torque [N·m] about the centre of mass at every step, world axes.
     pub wrenches: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// The reachability table, solved once per task on first use (every IK query once).
+    reach: OnceLock<Reachability>,
 }
 
 impl Task {
@@ -95,7 +99,13 @@ impl Task {
             sim: p.sim,
             ground_contacts,
             wrenches,
+            reach: OnceLock::new(),
         }
+    }
+
+    /// The reachability table of the search heuristics, computed on first use and kept.
+    pub fn reachability(&self) -> &Reachability {
+        self.reach.get_or_init(|| Reachability::compute(self))
     }
 
     /// Reads, validates and builds the task of a scenario file.

@@ -159,3 +159,27 @@ fn parallel_rounds_find_plans_too() {
         assert_eq!(distinct.len(), o.evaluated.len(), "{name}");
     }
 }
+
+#[test]
+fn ik_is_solved_once_per_task() {
+    let task = common::primitive("SC");
+    let first = plan(&task, &Uniform, &MctsSettings::default());
+    let second = plan(
+        &task,
+        &Uniform,
+        &MctsSettings {
+            seed: 3,
+            ..MctsSettings::default()
+        },
+    );
+    // The table is built on the first search and kept: the second search spends no IK time
+    // and sees the very same table.
+    assert!(first.times.ik > 0.0);
+    assert!(
+        second.times.ik < first.times.ik / 10.0,
+        "{} vs {}",
+        second.times.ik,
+        first.times.ik
+    );
+    assert!(std::ptr::eq(task.reachability(), task.reachability()));
+}

@@ -10,7 +10,6 @@
 use crate::plan::contact_plan::{ContactPlan, evaluate};
 use crate::plan::modes::{Mode, ModeRules};
 use crate::plan::policy::{PolicyInput, PolicyValue};
-use crate::plan::reach::Reachability;
 use crate::plan::sequence::ContactSequence;
 use crate::task::Task;
 use rand::Rng;
@@ -226,11 +225,11 @@ pub struct Search<'a> {
 }
 
 impl<'a> Search<'a> {
-    /// Prepares a search: computes the reachability table (every IK query once) and the rules.
+    /// Prepares a search: the task's reachability table (solved on the task's first search,
+    /// every IK query once, then kept) and the rules.
     pub fn new(task: &'a Task, policy: &'a dyn PolicyValue, settings: MctsSettings) -> Self {
         let t0 = Instant::now();
-        let reach = Reachability::compute(task);
-        let rules = ModeRules::new(task, &reach);
+        let rules = ModeRules::new(task, task.reachability());
         let ik_time = t0.elapsed().as_secs_f64();
         let depth = rules.depth();
         Self {

@@ -8,9 +8,49 @@ use crate::task::Task;
 use serde::Serialize;
 use std::fmt::Write;
 
+/// Which optimiser constraints a run used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Constraints {
+    /// The paper's problem: exact friction cones, no floor on ground normal forces.
+    Paper,
+    /// The scenario's own settings (dexplan's defaults: friction margin 0.3, 1 N ground
+    /// floor, chosen for executable plans; see `reports/executability.md`).
+    Scenario,
+}
+
+impl Constraints {
+    /// Both, in report order.
+    pub const ALL: [Constraints; 2] = [Constraints::Paper, Constraints::Scenario];
+
+    /// The task with these constraints.
+    pub fn apply(self, task: &Task) -> Task {
+        let mut t = task.clone();
+        if self == Constraints::Paper {
+            t.planner.admm.friction_margin = 0.0;
+            t.planner.admm.min_ground_normal = 0.0;
+        }
+        t
+    }
+
+    /// A heading for the report.
+    pub fn label(self) -> &'static str {
+        match self {
+            Constraints::Paper => {
+                "The paper's problem (exact friction cones, no floor on ground normal forces)"
+            }
+            Constraints::Scenario => {
+                "dexplan's defaults (cones narrowed by 30 %, ground normal forces ≥ 1 N)"
+            }
+        }
+    }
+}
+
 /// One planning run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Run {
+    /// Constraints the optimiser used.
+    pub constraints: Constraints,
     /// Task name.
     pub task: String,
     /// Seed.
@@ -27,13 +67,15 @@ pub struct Run {
     pub error_deg: f64,
 }
 
-/// Plans `task` with seeds 0..seeds.
+/// Plans `task` under `constraints` with seeds 0..seeds.
 pub fn run_seeds(
     task: &Task,
+    constraints: Constraints,
     policy: &dyn PolicyValue,
-    base: &MctsSettings,
     seeds: u64,
 ) -> Vec<Run> {
+    let task = &constraints.apply(task);
+    let base = &task.planner.mcts;
     (0..seeds)
         .map(|seed| {
             let settings = MctsSettings {
@@ -45,6 +87,7 @@ pub fn run_seeds(
                 (p.evaluation.error_cm, p.evaluation.error_deg)
             });
             Run {
+                constraints,
                 task: task.name.clone(),
                 seed,
                 status: o.status,
@@ -106,15 +149,9 @@ impl Summary {
     }
 }
 
-/// The Markdown report of runs grouped by task, in first-seen order.
+/// The Markdown report: one table per constraint setting, rows by task in first-seen order.
 pub fn markdown(runs: &[Run], seeds: u64, command: &str) -> String {
     let paper = PaperTables::load();
-    let mut tasks: Vec<&str> = Vec::new();
-    for r in runs {
-        if !tasks.contains(&r.task.as_str()) {
-            tasks.push(&r.task);
-        }
-    }
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -125,46 +162,68 @@ pub fn markdown(runs: &[Run], seeds: u64, command: &str) -> String {
         "Each Table II primitive (T = 48) planned with seeds 0..{} by the untrained search \
          (uniform prior, value 0, budget 50, c = 0.5), one evaluation thread. Errors are the \
          plan's integrated final pose error (SPEC §3), averaged over successful runs as in the \
-         paper. Paper figures are from its Table III (Python, the authors' machine).\n",
+         paper. Paper figures are from its Table III (Python, the authors' machine). Times \
+         include the reachability IK.\n",
         seeds - 1
     );
     let _ = writeln!(s, "Machine: {}  ", super::machine_line());
     let _ = writeln!(s, "Regenerate: `{command}`\n");
-    let _ = writeln!(
-        s,
-        "| task | success | evals avg / worst | paper | time avg / worst [s] | paper [s] | speed-up (avg) | error avg [cm, °] | paper | error worst [cm, °] | paper |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
-    for t in tasks {
-        let mine: Vec<Run> = runs.iter().filter(|r| r.task == t).cloned().collect();
-        let m = Summary::of(&mine);
-        let p = paper.table3.get(t);
-        let na = || "–".to_string();
+    for constraints in Constraints::ALL {
+        let mine: Vec<&Run> = runs
+            .iter()
+            .filter(|r| r.constraints == constraints)
+            .collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let mut tasks: Vec<&str> = Vec::new();
+        for r in &mine {
+            if !tasks.contains(&r.task.as_str()) {
+                tasks.push(&r.task);
+            }
+        }
+        let _ = writeln!(s, "## {}\n", constraints.label());
         let _ = writeln!(
             s,
-            "| {t} | {}/{} | {:.1} / {} | {} | {:.3} / {:.3} | {} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} |",
-            m.success,
-            m.runs,
-            m.evals.0,
-            m.evals.1,
-            p.map_or_else(na, |p| format!("{} / {}", p.evals_avg, p.evals_worst)),
-            m.time.0,
-            m.time.1,
-            p.map_or_else(na, |p| format!("{:.2} / {:.2}", p.time_avg, p.time_worst)),
-            p.map_or_else(na, |p| format!("{:.0}×", p.time_avg / m.time.0.max(1e-9))),
-            m.error_avg.0,
-            m.error_avg.1,
-            p.map_or_else(na, |p| format!(
-                "{:.2}, {:.2}",
-                p.error_avg[0], p.error_avg[1]
-            )),
-            m.error_worst.0,
-            m.error_worst.1,
-            p.map_or_else(na, |p| format!(
-                "{:.2}, {:.2}",
-                p.error_worst[0], p.error_worst[1]
-            )),
+            "| task | success | evals avg / worst | paper | time avg / worst [s] | paper [s] | speed-up (avg) | error avg [cm, °] | paper | error worst [cm, °] | paper |"
         );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+        for t in tasks {
+            let these: Vec<Run> = mine
+                .iter()
+                .filter(|r| r.task == t)
+                .map(|r| (*r).clone())
+                .collect();
+            let m = Summary::of(&these);
+            let p = paper.table3.get(t);
+            let na = || "–".to_string();
+            let _ = writeln!(
+                s,
+                "| {t} | {}/{} | {:.1} / {} | {} | {:.3} / {:.3} | {} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} |",
+                m.success,
+                m.runs,
+                m.evals.0,
+                m.evals.1,
+                p.map_or_else(na, |p| format!("{} / {}", p.evals_avg, p.evals_worst)),
+                m.time.0,
+                m.time.1,
+                p.map_or_else(na, |p| format!("{:.2} / {:.2}", p.time_avg, p.time_worst)),
+                p.map_or_else(na, |p| format!("{:.0}×", p.time_avg / m.time.0.max(1e-9))),
+                m.error_avg.0,
+                m.error_avg.1,
+                p.map_or_else(na, |p| format!(
+                    "{:.2}, {:.2}",
+                    p.error_avg[0], p.error_avg[1]
+                )),
+                m.error_worst.0,
+                m.error_worst.1,
+                p.map_or_else(na, |p| format!(
+                    "{:.2}, {:.2}",
+                    p.error_worst[0], p.error_worst[1]
+                )),
+            );
+        }
+        let _ = writeln!(s);
     }
     s
 }
