@@ -9,6 +9,7 @@ pub mod plan;
 pub mod record;
 pub mod report;
 pub mod scenario;
+pub mod settings;
 pub mod sim;
 pub mod suite;
 pub mod task;

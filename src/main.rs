@@ -81,15 +81,8 @@ enum Command {
         scenario: PathBuf,
         #[command(flatten)]
         search: SearchArgs,
-        /// Simulator backend.
-        #[arg(long, default_value = "rapier")]
-        backend: String,
-        /// Write a Rerun recording (plan and execution) here (.rrd).
-        #[arg(long)]
-        record: Option<PathBuf>,
-        /// Print the result, plan and execution as JSON.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        sim: SimArgs,
     },
     /// Execute a saved plan file open-loop in physics simulation.
     Execute {
@@ -98,15 +91,8 @@ enum Command {
         /// Plan file (dexplan.plan/1).
         #[arg(long)]
         plan: PathBuf,
-        /// Simulator backend.
-        #[arg(long, default_value = "rapier")]
-        backend: String,
-        /// Write a Rerun recording here (.rrd).
-        #[arg(long)]
-        record: Option<PathBuf>,
-        /// Print the execution as JSON.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        sim: SimArgs,
     },
     /// Plan and execute every scenario of a suite; results go to DIR as they finish.
     Suite {
@@ -144,6 +130,20 @@ enum Command {
         #[arg(long, default_value = "reports/table3.md")]
         out: PathBuf,
     },
+}
+
+/// How to simulate and what to write.
+#[derive(clap::Args)]
+struct SimArgs {
+    /// Simulator backend.
+    #[arg(long, default_value = "rapier")]
+    backend: String,
+    /// Write a Rerun recording (plan and execution) here (.rrd).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Print the outcome as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Overrides of the scenario's `[planner.mcts]` settings.
@@ -302,9 +302,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Run {
             scenario,
             search,
-            backend,
-            record,
-            json,
+            sim:
+                SimArgs {
+                    backend,
+                    record,
+                    json,
+                },
         } => {
             let backend = Backend::parse(&backend).context("--backend")?;
             let mut task = Task::load(&scenario)?;
@@ -324,9 +327,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Execute {
             scenario,
             plan: plan_file,
-            backend,
-            record,
-            json,
+            sim:
+                SimArgs {
+                    backend,
+                    record,
+                    json,
+                },
         } => {
             let backend = Backend::parse(&backend).context("--backend")?;
             let task = Task::load(&scenario)?;

@@ -3,15 +3,7 @@
 
 mod common;
 
-use std::process::Command;
-
-fn dexplan(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dexplan"))
-        .args(args)
-        .current_dir(common::repo(""))
-        .output()
-        .expect("runs")
-}
+use common::dexplan;
 
 #[test]
 fn pivot_moving_modes_have_two_ground_contacts() {

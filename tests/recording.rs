@@ -18,13 +18,7 @@ fn rerun() -> PathBuf {
     path
 }
 
-fn dexplan(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dexplan"))
-        .args(args)
-        .current_dir(common::repo(""))
-        .output()
-        .expect("runs")
-}
+use common::dexplan;
 
 #[test]
 fn run_and_plan_recordings_verify_with_the_rerun_command() {

@@ -11,6 +11,7 @@ use crate::plan::contact_plan::{ContactPlan, evaluate};
 use crate::plan::modes::{Mode, ModeRules};
 use crate::plan::policy::{PolicyInput, PolicyValue};
 use crate::plan::sequence::ContactSequence;
+use crate::settings::{Invalid, at_least_one, non_negative};
 use crate::task::Task;
 use rand::Rng;
 use rand::SeedableRng;
@@ -55,26 +56,12 @@ impl Default for MctsSettings {
 
 impl MctsSettings {
     /// Checks every value; on failure returns the field and why.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        if !(self.c_puct.is_finite() && self.c_puct >= 0.0) {
-            return Err((
-                "c_puct".into(),
-                format!("{}: must not be negative", self.c_puct),
-            ));
-        }
-        if self.budget == 0 {
-            return Err(("budget".into(), "must be at least 1".into()));
-        }
-        if self.threads == 0 {
-            return Err(("threads".into(), "must be at least 1".into()));
-        }
-        if !(self.virtual_loss.is_finite() && self.virtual_loss >= 0.0) {
-            return Err(("virtual_loss".into(), "must not be negative".into()));
-        }
-        if self.rollout_node_limit == 0 {
-            return Err(("rollout_node_limit".into(), "must be at least 1".into()));
-        }
-        Ok(())
+    pub fn validate(&self) -> Result<(), Invalid> {
+        non_negative("c_puct", self.c_puct)?;
+        at_least_one("budget", self.budget)?;
+        at_least_one("threads", self.threads)?;
+        non_negative("virtual_loss", self.virtual_loss)?;
+        at_least_one("rollout_node_limit", self.rollout_node_limit)
     }
 }
 

@@ -9,6 +9,7 @@ pub mod policy;
 pub mod reach;
 pub mod sequence;
 
+use crate::settings::{Invalid, at_least_one, positive, within};
 use crate::world::IkSettings;
 use evaluate::ScoreSettings;
 use serde::{Deserialize, Serialize};
@@ -52,27 +53,14 @@ impl Default for IkSpec {
 
 impl PlannerSettings {
     /// Checks every value; on failure returns the field (relative to `planner`) and why.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err((field.to_string(), format!("{v}: must be a positive number")))
-            }
-        };
+    pub fn validate(&self) -> Result<(), Invalid> {
         positive("ik.tolerance_m", self.ik.tolerance_m)?;
         positive("ik.damping", self.ik.damping)?;
-        if self.ik.iterations == 0 {
-            return Err(("ik.iterations".into(), "must be at least 1".into()));
-        }
+        at_least_one("ik.iterations", self.ik.iterations)?;
         positive("score.beta", self.score.beta)?;
         positive("score.threshold", self.score.threshold)?;
-        self.admm
-            .validate()
-            .map_err(|(field, reason)| (format!("admm.{field}"), reason))?;
-        self.mcts
-            .validate()
-            .map_err(|(field, reason)| (format!("mcts.{field}"), reason))
+        within("admm", self.admm.validate())?;
+        within("mcts", self.mcts.validate())
     }
 
     /// The IK settings these values give.

@@ -36,18 +36,9 @@ pub struct Table1Row {
     pub model: String,
     /// Tasks solved out of 20.
     pub success: usize,
-    /// Average error [cm, deg].
-    pub error_avg: [f64; 2],
-    /// Worst error [cm, deg].
-    pub error_worst: [f64; 2],
-    /// Average evaluations.
-    pub evals_avg: f64,
-    /// Worst evaluations.
-    pub evals_worst: f64,
-    /// Average time [s].
-    pub time_avg: f64,
-    /// Worst time [s].
-    pub time_worst: f64,
+    /// Errors, evaluations and times, as in Table III.
+    #[serde(flatten)]
+    pub metrics: Table3Row,
 }
 
 #[derive(Debug, Deserialize)]

@@ -299,37 +299,30 @@ pub fn execute(
     }
 }
 
-/// The contact point of finger c at plan step k, tip-centre version (one radius out along
-/// the normal, `press` inside), at the desired pose of time t, with its velocity.
-fn contact_reference(
+/// The point `offset` out along the face normal from finger c's planned contact at plan step
+/// k, at the desired object pose of time t, and that point's velocity. With offset = tip
+/// radius it is where the tip centre touches; with more, the stand-off point.
+fn face_point(
     plan: &ContactPlan,
     motion: &DesiredMotion,
-    finger: &Finger,
     c: usize,
     k: usize,
     t: f64,
-    press: f64,
+    offset: f64,
 ) -> Option<(Point3<f64>, Vector3<f64>)> {
     let g = contact_geometry(plan, c, k)?;
     let (pose, v, w) = motion.at(t);
-    let p = pose * (g.location + g.normal * (finger.tip_radius - press));
+    let p = pose * (g.location + g.normal * offset);
     let r = p - pose.translation.vector;
     Some((p, v + w.cross(&r.coords)))
 }
 
-/// The stand-off point of finger c's contact at plan step k, at the desired pose of time t.
-fn standoff(
-    plan: &ContactPlan,
-    motion: &DesiredMotion,
-    finger: &Finger,
-    c: usize,
-    k: usize,
-    t: f64,
-    settings: &SimSettings,
-) -> Option<Point3<f64>> {
-    let g = contact_geometry(plan, c, k)?;
-    let (pose, _, _) = motion.at(t);
-    Some(pose * (g.location + g.normal * (finger.tip_radius + settings.standoff_m)))
+/// Offsets along the normal of the touching tip centre and of the stand-off point [m].
+fn offsets(finger: &Finger, settings: &SimSettings) -> (f64, f64) {
+    (
+        finger.tip_radius - settings.press_m,
+        finger.tip_radius + settings.standoff_m,
+    )
 }
 
 /// A path from `a` to `b` that first rises above the object (at its desired pose of time t)
@@ -378,17 +371,18 @@ fn schedule(
         }
     }
     let t0 = -settings.settle_s;
+    let (touch, away) = offsets(finger, settings);
     let mut phases = Vec::new();
     let contacts: Vec<&(usize, usize, usize)> = blocks.iter().filter(|b| b.0 != 0).collect();
     let start = match contacts.first() {
-        Some(b) if b.1 == 0 => standoff(plan, motion, finger, c, 0, 0.0, settings).unwrap_or(home),
+        Some(b) if b.1 == 0 => face_point(plan, motion, c, 0, 0.0, away).map_or(home, |x| x.0),
         _ => home,
     };
     let (mut cur, mut cur_t) = (start, t0);
     for &&(_, first, last) in &contacts {
         let ta = first as f64 * dt;
         let tb = (last + 1) as f64 * dt;
-        let s_a = standoff(plan, motion, finger, c, first, ta, settings).unwrap_or(cur);
+        let s_a = face_point(plan, motion, c, first, ta, away).map_or(cur, |x| x.0);
         let approach_start = (ta - settings.approach_s).max(cur_t);
         if approach_start > cur_t {
             phases.push((
@@ -398,15 +392,13 @@ fn schedule(
             ));
             cur = s_a;
         }
-        let c_a = contact_reference(plan, motion, finger, c, first, ta, settings.press_m)
-            .map_or(cur, |x| x.0);
+        let c_a = face_point(plan, motion, c, first, ta, touch).map_or(cur, |x| x.0);
         phases.push((approach_start, ta, Phase::Move(vec![cur, c_a])));
         phases.push((ta, tb.min(t_end), Phase::Contact { first, last }));
         cur_t = tb;
-        cur = contact_reference(plan, motion, finger, c, last, tb, settings.press_m)
-            .map_or(cur, |x| x.0);
+        cur = face_point(plan, motion, c, last, tb, touch).map_or(cur, |x| x.0);
         if tb < t_end {
-            let s_b = standoff(plan, motion, finger, c, last, tb, settings).unwrap_or(cur);
+            let s_b = face_point(plan, motion, c, last, tb, away).map_or(cur, |x| x.0);
             let t_r = (tb + settings.retreat_s).min(t_end);
             phases.push((tb, t_r, Phase::Move(vec![cur, s_b])));
             cur = s_b;
@@ -475,7 +467,8 @@ impl FingerSchedule {
             Phase::Contact { first, last } => {
                 let dt = plan.dt;
                 let k = ((t / dt).floor() as usize).clamp(*first, *last);
-                let (p, v) = contact_reference(plan, motion, finger, c, k, t, settings.press_m)
+                let (touch, _) = offsets(finger, settings);
+                let (p, v) = face_point(plan, motion, c, k, t, touch)
                     .unwrap_or((self.start, Vector3::zeros()));
                 let f0 = Vector3::from(plan.steps[k].fingers[c].force_world);
                 let f1 = if k < *last {

@@ -6,6 +6,7 @@ pub mod impedance;
 pub mod rapier;
 pub mod scene;
 
+use crate::settings::{Invalid, at_least_one, check, non_negative, positive};
 use crate::world::JointAngles;
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -175,28 +176,14 @@ impl Default for SimSettings {
 
 impl SimSettings {
     /// Checks every value; on failure returns the field and why.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err((field.to_string(), format!("{v}: must be a positive number")))
-            }
-        };
-        let non_negative = |field: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err((field.to_string(), format!("{v}: must not be negative")))
-            }
-        };
-        positive("dt", self.dt)?;
-        if self.dt > 0.01 {
-            return Err(("dt".into(), format!("{}: at most 0.01 s", self.dt)));
-        }
-        if self.solver_iterations == 0 {
-            return Err(("solver_iterations".into(), "must be at least 1".into()));
-        }
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check(
+            "dt",
+            self.dt,
+            self.dt > 0.0 && self.dt <= 0.01,
+            "must be in (0, 0.01] s",
+        )?;
+        at_least_one("solver_iterations", self.solver_iterations)?;
         non_negative("settle_s", self.settle_s)?;
         positive("standoff_m", self.standoff_m)?;
         positive("approach_s", self.approach_s)?;
@@ -206,9 +193,6 @@ impl SimSettings {
         non_negative("impedance.damping", self.impedance.damping)?;
         positive("accept_cm", self.accept_cm)?;
         positive("accept_deg", self.accept_deg)?;
-        if self.max_plans == 0 {
-            return Err(("max_plans".into(), "must be at least 1".into()));
-        }
-        Ok(())
+        at_least_one("max_plans", self.max_plans)
     }
 }

@@ -48,6 +48,20 @@ fn pose64(p: &Pose) -> Isometry3<f64> {
     )
 }
 
+/// A collider with `Min` friction combining, no restitution and the given groups.
+fn material(builder: ColliderBuilder, mu: f64, member: Group, filter: Group) -> ColliderBuilder {
+    builder
+        .density(0.0)
+        .friction(mu as f32)
+        .friction_combine_rule(CoefficientCombineRule::Min)
+        .restitution(0.0)
+        .collision_groups(InteractionGroups::new(
+            member,
+            filter,
+            InteractionTestMode::And,
+        ))
+}
+
 /// Handles of one finger's bodies: `links[i]` is URDF link i (0 = the fixed base).
 #[derive(Debug, Clone)]
 struct FingerBodies {
@@ -101,7 +115,7 @@ impl RapierSim {
         world.integration_parameters.dt = settings.dt as f32;
         world.integration_parameters.num_solver_iterations = settings.solver_iterations;
         world.integration_parameters.max_ccd_substeps = 0;
-        let mu_obj = scene.object.mu.max(scene.ground.mu) as f32;
+        let mu_obj = scene.object.mu.max(scene.ground.mu);
         // Ground.
         let ground_body = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(
             0.0,
@@ -109,19 +123,16 @@ impl RapierSim {
             (scene.ground.height - GROUND_HALF_THICKNESS) as f32,
         )));
         let ground_collider = world.insert_collider(
-            ColliderBuilder::cuboid(
-                GROUND_HALF_SIZE as f32,
-                GROUND_HALF_SIZE as f32,
-                GROUND_HALF_THICKNESS as f32,
-            )
-            .friction(scene.ground.mu as f32)
-            .friction_combine_rule(CoefficientCombineRule::Min)
-            .restitution(0.0)
-            .collision_groups(InteractionGroups::new(
+            material(
+                ColliderBuilder::cuboid(
+                    GROUND_HALF_SIZE as f32,
+                    GROUND_HALF_SIZE as f32,
+                    GROUND_HALF_THICKNESS as f32,
+                ),
+                scene.ground.mu,
                 GROUND_GROUP,
                 OBJECT_GROUP,
-                InteractionTestMode::And,
-            )),
+            ),
             Some(ground_body),
         );
         // Object.
@@ -140,16 +151,12 @@ impl RapierSim {
         );
         let h = o.half_extents();
         let object_collider = world.insert_collider(
-            ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
-                .density(0.0)
-                .friction(mu_obj)
-                .friction_combine_rule(CoefficientCombineRule::Min)
-                .restitution(0.0)
-                .collision_groups(InteractionGroups::new(
-                    OBJECT_GROUP,
-                    GROUND_GROUP | FINGER_GROUP,
-                    InteractionTestMode::And,
-                )),
+            material(
+                ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32),
+                mu_obj,
+                OBJECT_GROUP,
+                GROUND_GROUP | FINGER_GROUP,
+            ),
             Some(object),
         );
         // Fingers.
@@ -199,17 +206,12 @@ impl RapierSim {
                         col.origin
                     };
                     let handle = world.insert_collider(
-                        shape
-                            .position(pose32(&local))
-                            .density(0.0)
-                            .friction(scene.object.mu as f32)
-                            .friction_combine_rule(CoefficientCombineRule::Min)
-                            .restitution(0.0)
-                            .collision_groups(InteractionGroups::new(
-                                FINGER_GROUP,
-                                OBJECT_GROUP,
-                                InteractionTestMode::And,
-                            )),
+                        material(
+                            shape.position(pose32(&local)),
+                            scene.object.mu,
+                            FINGER_GROUP,
+                            OBJECT_GROUP,
+                        ),
                         Some(body),
                     );
                     finger_colliders.push((handle, c));

@@ -22,3 +22,12 @@ pub fn scenario_file(tag: &str, text: &str) -> PathBuf {
     std::fs::write(&path, text).unwrap();
     path
 }
+
+/// Runs the dexplan binary in the repository root.
+pub fn dexplan(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dexplan"))
+        .args(args)
+        .current_dir(repo(""))
+        .output()
+        .expect("the dexplan binary runs")
+}

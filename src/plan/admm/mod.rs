@@ -19,6 +19,7 @@ mod zstep;
 pub use layout::Block;
 
 use crate::plan::sequence::ContactSequence;
+use crate::settings::{Invalid, at_least_one, check, non_negative, positive};
 use crate::task::Task;
 use layout::Layout;
 use nalgebra::{Point2, Vector3};
@@ -99,39 +100,18 @@ impl Default for AdmmSettings {
 
 impl AdmmSettings {
     /// Checks every value; on failure returns the field and why.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let check = |field: &str, v: f64, ok: bool, what: &str| {
-            if v.is_finite() && ok {
-                Ok(())
-            } else {
-                Err((field.to_string(), format!("{v}: {what}")))
-            }
-        };
-        check("rho", self.rho, self.rho > 0.0, "must be positive")?;
+    pub fn validate(&self) -> Result<(), Invalid> {
+        positive("rho", self.rho)?;
         let d = self.decrease;
         check("decrease", d, d > 0.0 && d < 1.0, "must be in (0, 1)")?;
-        check(
-            "rho_factor",
-            self.rho_factor,
-            self.rho_factor > 1.0,
-            "must be above 1",
-        )?;
-        check(
-            "rho_max",
-            self.rho_max,
-            self.rho_max >= self.rho,
-            "must be at least rho",
-        )?;
-        if self.stall_iterations == 0 {
-            return Err(("stall_iterations".into(), "must be at least 1".into()));
-        }
-        if self.max_iterations == 0 {
-            return Err(("max_iterations".into(), "must be at least 1".into()));
-        }
-        let tol = self.torque_tolerance;
-        check("torque_tolerance", tol, tol > 0.0, "must be positive")?;
-        let tol = self.location_tolerance;
-        check("location_tolerance", tol, tol > 0.0, "must be positive")?;
+        let f = self.rho_factor;
+        check("rho_factor", f, f > 1.0, "must be above 1")?;
+        let m = self.rho_max;
+        check("rho_max", m, m >= self.rho, "must be at least rho")?;
+        at_least_one("stall_iterations", self.stall_iterations)?;
+        at_least_one("max_iterations", self.max_iterations)?;
+        positive("torque_tolerance", self.torque_tolerance)?;
+        positive("location_tolerance", self.location_tolerance)?;
         let m = self.friction_margin;
         check(
             "friction_margin",
@@ -139,14 +119,8 @@ impl AdmmSettings {
             (0.0..1.0).contains(&m),
             "must be in [0, 1)",
         )?;
-        let f = self.min_ground_normal;
-        check("min_ground_normal", f, f >= 0.0, "must not be negative")?;
-        check(
-            "max_force",
-            self.max_force,
-            self.max_force > 0.0,
-            "must be positive",
-        )?;
+        non_negative("min_ground_normal", self.min_ground_normal)?;
+        positive("max_force", self.max_force)?;
         let tol = self.solver_tolerance;
         check(
             "solver_tolerance",
@@ -154,9 +128,7 @@ impl AdmmSettings {
             tol > 0.0 && tol < 1e-2,
             "must be in (0, 0.01)",
         )?;
-        let w = self.ground_force_weight;
-        check("ground_force_weight", w, w >= 0.0, "must not be negative")?;
-        Ok(())
+        non_negative("ground_force_weight", self.ground_force_weight)
     }
 }
 
