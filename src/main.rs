@@ -11,7 +11,7 @@ use dexplan::plan::sequence::ContactSequence;
 use dexplan::record::Recorder;
 use dexplan::report::baseline::Baseline;
 use dexplan::report::table3;
-use dexplan::report::{plots, summary};
+use dexplan::report::{cross, plots, summary};
 use dexplan::scenario::Suite;
 use dexplan::sim::Backend;
 use dexplan::suite::{SuiteEvent, SuiteOptions, TaskResult, execute_plan, run_suite, run_task};
@@ -116,6 +116,16 @@ enum Command {
         /// Write the simulated pose errors as the new regression baseline to this file.
         #[arg(long)]
         bless: Option<PathBuf>,
+    },
+    /// Plans every scenario of a suite (in the loop on Rapier) and executes each plan on every
+    /// backend of this build; writes the errors and speeds side by side.
+    Compare {
+        /// Suite file.
+        #[arg(default_value = "scenarios/primitives/suite.toml")]
+        suite: PathBuf,
+        /// Markdown report to write.
+        #[arg(long, default_value = "reports/cross_backend.md")]
+        out: PathBuf,
     },
     /// Runs the untrained search over a suite with several seeds and writes paper Table III side
     /// by side with the measurements.
@@ -455,6 +465,41 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if failures > 0 {
                 return Ok(ExitCode::from(1));
             }
+        }
+        Command::Compare { suite, out } => {
+            let backends = Backend::available();
+            if backends.len() < 2 {
+                eprintln!(
+                    "note: only {backends:?} in this build; build with --features mujoco to compare"
+                );
+            }
+            let suite_def = Suite::load(&suite)?;
+            let mut rows = Vec::new();
+            for path in &suite_def.scenarios {
+                let task = Task::load(path)?;
+                match cross::compare_task(&task, path, &Uniform, &backends)? {
+                    Some(row) => {
+                        let cells: Vec<String> = row
+                            .errors
+                            .iter()
+                            .map(|(b, e, speed)| {
+                                format!("{b:?} {:.2} cm {:.2} deg ({speed:.0} steps/s)", e[0], e[1])
+                            })
+                            .collect();
+                        println!("{}: {} | {}", row.task, row.sequence, cells.join(" | "));
+                        rows.push(row);
+                    }
+                    None => println!("{}: no plan", task.name),
+                }
+            }
+            let command = format!(
+                "cargo run --features mujoco -- compare {} --out {}",
+                suite.display(),
+                out.display()
+            );
+            std::fs::write(&out, cross::markdown(&rows, &command))
+                .with_context(|| format!("{}: cannot write", out.display()))?;
+            println!("report written to {}", out.display());
         }
         Command::Table3 { suite, seeds, out } => {
             if seeds == 0 {

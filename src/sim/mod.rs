@@ -3,6 +3,9 @@
 
 pub mod execute;
 pub mod impedance;
+pub mod mjcf;
+#[cfg(feature = "mujoco")]
+pub mod mujoco;
 pub mod rapier;
 pub mod scene;
 
@@ -19,6 +22,11 @@ pub enum SimError {
     /// The backend named is not one dexplan has.
     #[error("unknown simulator backend `{0}` (available: {available})", available = Backend::NAMES.join(", "))]
     UnknownBackend(String),
+    /// The backend was not compiled into this binary.
+    #[error(
+        "the {0} backend is not in this build: build with `--features {0}` after `export MUJOCO_DYNAMIC_LINK_DIR=$(bash scripts/setup-mujoco.sh)`"
+    )]
+    NotBuilt(&'static str),
     /// The scene cannot be built by this backend.
     #[error("the {backend} backend cannot build the scene: {reason}")]
     Scene {
@@ -36,16 +44,28 @@ pub enum Backend {
     /// Rapier (rapier3d), native Rust; the default.
     #[default]
     Rapier,
+    /// MuJoCo through mujoco-rs (built with the `mujoco` feature).
+    Mujoco,
 }
 
 impl Backend {
     /// Names accepted on the command line.
-    pub const NAMES: [&'static str; 1] = ["rapier"];
+    pub const NAMES: [&'static str; 2] = ["rapier", "mujoco"];
+
+    /// The backends compiled into this build.
+    pub fn available() -> Vec<Backend> {
+        let mut all = vec![Backend::Rapier];
+        if cfg!(feature = "mujoco") {
+            all.push(Backend::Mujoco);
+        }
+        all
+    }
 
     /// The backend called `name`.
     pub fn parse(name: &str) -> Result<Self, SimError> {
         match name {
             "rapier" => Ok(Backend::Rapier),
+            "mujoco" => Ok(Backend::Mujoco),
             other => Err(SimError::UnknownBackend(other.to_string())),
         }
     }
@@ -58,6 +78,10 @@ impl Backend {
     ) -> Result<Box<dyn Simulator>, SimError> {
         match self {
             Backend::Rapier => Ok(Box::new(rapier::RapierSim::new(scene, settings)?)),
+            #[cfg(feature = "mujoco")]
+            Backend::Mujoco => Ok(Box::new(mujoco::MujocoSim::new(scene, settings)?)),
+            #[cfg(not(feature = "mujoco"))]
+            Backend::Mujoco => Err(SimError::NotBuilt("mujoco")),
         }
     }
 }

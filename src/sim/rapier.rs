@@ -1,13 +1,15 @@
 //! The Rapier backend (rapier3d, f32, glam types): the object as a dynamic cuboid, the ground
 //! as a fixed slab, each finger as a reduced-coordinate multibody built from the URDF.
 //!
-//! Integration parameters: 1 ms step (`[sim] dt`), `solver_iterations` velocity iterations
-//! (default 8), gravity (0, 0, −9.81), CCD off, no sleeping. Friction: every collider uses
+//! Integration parameters: 1 ms step (`[sim] dt`), `solver_iterations` solver iterations
+//! (default 2), Coulomb friction per contact point (not Rapier's default twist-friction
+//! approximation), gravity (0, 0, −9.81), CCD off, no sleeping. Friction: every collider uses
 //! the `Min` combine rule; the object carries max(μ, μₑ), the ground μₑ and the fingers μ, so
 //! object–ground contacts get μₑ and object–finger contacts μ exactly. Fingers collide with
 //! the object only (not with each other or the ground). A joint torque τ is applied as +τ·a
 //! on the child link and −τ·a on the parent, which is exactly the generalised force τ on that
-//! joint of the multibody.
+//! joint of the multibody. The multibody starts at the requested joint angles, and Rapier's
+//! default hinge damping is removed (the model has none).
 
 use super::{
     ContactBody, JointState, ObjectState, Scene, SimContact, SimError, SimSettings, Simulator,
@@ -68,6 +70,9 @@ struct FingerBodies {
     links: Vec<RigidBodyHandle>,
     /// For each revolute joint: (parent link, child link, origin, axis in the joint frame).
     joints: Vec<(usize, usize, Isometry3<f64>, Vector3<f64>)>,
+    /// The multibody joint of each revolute joint (its rate is read from the multibody's
+    /// generalised velocity).
+    handles: Vec<MultibodyJointHandle>,
 }
 
 /// A Rapier world holding the scene.
@@ -115,6 +120,10 @@ impl RapierSim {
         world.integration_parameters.dt = settings.dt as f32;
         world.integration_parameters.num_solver_iterations = settings.solver_iterations;
         world.integration_parameters.max_ccd_substeps = 0;
+        // One Coulomb friction constraint per contact point, as the planner models the ground:
+        // Rapier's default `Simplified` model adds a twist constraint over each manifold that
+        // resists turning in the contact plane, which stalled the rotating primitive at 55°.
+        world.integration_parameters.friction_model = FrictionModel::Coulomb;
         let mu_obj = scene.object.mu.max(scene.ground.mu);
         // Ground.
         let ground_body = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(
@@ -219,6 +228,7 @@ impl RapierSim {
                 links.push(body);
             }
             let mut joints = Vec::new();
+            let mut handles = Vec::new();
             for (j, joint) in finger.model.joints.iter().enumerate() {
                 let (parent, child) = (links[joint.parent], links[joint.child]);
                 let data: GenericJoint = match joint.kind {
@@ -248,14 +258,47 @@ impl RapierSim {
                             .build()
                     }
                 };
-                world
+                let handle = world
                     .insert_multibody_joint(parent, child, data)
                     .ok_or_else(|| SimError::Scene {
                         backend: "rapier",
                         reason: format!("finger {c}: joint {j} closes a loop"),
                     })?;
+                if joint.kind == JointKind::Revolute {
+                    handles.push(handle);
+                }
             }
-            fingers.push(FingerBodies { links, joints });
+            // A multibody starts at zero joint coordinates whatever the bodies' poses: move it
+            // to q, then place the link bodies by its forward kinematics.
+            let dofs: Vec<Option<usize>> = handles
+                .iter()
+                .map(|h| {
+                    let (mb, link) = world.multibody_joints.get(*h)?;
+                    mb.link(link).map(|l| l.assembly_id())
+                })
+                .collect();
+            if let Some((mb, _)) = handles
+                .first()
+                .and_then(|h| world.multibody_joints.get_mut(*h))
+            {
+                let mut disp = vec![0.0f32; mb.ndofs()];
+                for (k, dof) in dofs.iter().enumerate() {
+                    if let Some(d) = dof.and_then(|i| disp.get_mut(i)) {
+                        *d = q[c][k] as f32;
+                    }
+                }
+                mb.apply_displacements(&disp);
+                mb.forward_kinematics(&world.bodies, true);
+                // Rapier damps every multibody hinge by 0.1 N·m·s/rad unless told otherwise;
+                // the URDF declares no joint damping (and MuJoCo adds none), so remove it: on
+                // this finger it slowed the joints to a crawl (0.1 rad/s under 0.01 N·m).
+                mb.damping_mut().fill(0.0);
+            }
+            fingers.push(FingerBodies {
+                links,
+                joints,
+                handles,
+            });
         }
         Ok(Self {
             scene: scene.clone(),
@@ -327,8 +370,10 @@ impl Simulator for RapierSim {
             let frame = pose64(p.position()) * origin;
             let rel = frame.rotation.inverse() * pose64(ch.position()).rotation;
             q[k] = rel.scaled_axis().dot(axis);
-            let axis_world = frame.rotation * axis;
-            qd[k] = (v64(ch.angvel()) - v64(p.angvel())).dot(&axis_world);
+            if let Some((mb, link)) = self.world.multibody_joints.get(fb.handles[k]) {
+                let dof = mb.link(link).map_or(0, |l| l.assembly_id());
+                qd[k] = mb.generalized_velocity()[dof] as f64;
+            }
         }
         JointState { q, qd }
     }

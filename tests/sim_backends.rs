@@ -1,6 +1,7 @@
-//! The Rapier backend on its own: a cube resting on the ground stays put, a finger under
-//! impedance control reaches a fixed target in free space, and the same joint angles give the
-//! same tip position in the kinematics and in the simulator.
+//! Every simulator backend built (Rapier always, MuJoCo with the `mujoco` feature) on its own:
+//! a cube resting on the ground stays put, a finger under impedance control reaches a fixed
+//! target in free space, and the same joint angles give the same tip position in the
+//! kinematics and in the simulator.
 
 mod common;
 
@@ -9,10 +10,17 @@ use dexplan::sim::{Backend, Scene, SimSettings, Simulator};
 use dexplan::world::{IkSettings, JointAngles};
 use nalgebra::{Point3, Vector3};
 
-fn rapier(scene: &Scene) -> Box<dyn Simulator> {
-    Backend::Rapier
-        .build(scene, &SimSettings::default())
-        .unwrap()
+/// The backends this build has.
+fn backends() -> Vec<Backend> {
+    let mut b = vec![Backend::Rapier];
+    if cfg!(feature = "mujoco") {
+        b.push(Backend::Mujoco);
+    }
+    b
+}
+
+fn build(backend: Backend, scene: &Scene) -> Box<dyn Simulator> {
+    backend.build(scene, &SimSettings::default()).unwrap()
 }
 
 /// Holds every finger at `targets` with the impedance controller for `seconds`.
@@ -56,8 +64,14 @@ fn home(scene: &Scene) -> (Vec<JointAngles>, Vec<Point3<f64>>) {
 
 #[test]
 fn a_resting_cube_stays_put_for_five_seconds() {
+    for backend in backends() {
+        resting_cube(backend);
+    }
+}
+
+fn resting_cube(backend: Backend) {
     let scene = Scene::of(&common::primitive("S"));
-    let mut sim = rapier(&scene);
+    let mut sim = build(backend, &scene);
     let (q, tips) = home(&scene);
     sim.reset(&scene.start, &q);
     // Let contact settle for 0.1 s, then measure the drift over 5 s.
@@ -80,8 +94,14 @@ fn a_resting_cube_stays_put_for_five_seconds() {
 
 #[test]
 fn a_finger_reaches_a_fixed_target_in_free_space() {
+    for backend in backends() {
+        free_space_target(backend);
+    }
+}
+
+fn free_space_target(backend: Backend) {
     let scene = Scene::of(&common::primitive("S"));
-    let mut sim = rapier(&scene);
+    let mut sim = build(backend, &scene);
     let (q, tips) = home(&scene);
     sim.reset(&scene.start, &q);
     // 4 cm out and 3 cm down from home, away from the cube.
@@ -93,22 +113,28 @@ fn a_finger_reaches_a_fixed_target_in_free_space() {
     for (c, f) in scene.fingers.iter().enumerate() {
         let tip = f.tip(&sim.finger(c).q);
         let e = (tip - targets[c]).norm();
-        println!("finger {c}: tracking error {:.2} mm", e * 1e3);
+        println!("{backend:?} finger {c}: tracking error {:.2} mm", e * 1e3);
         // With exact gravity compensation the only steady error is what P = 100 N/m leaves
         // against unmodelled effects (the multibody's joint-limit and contact softness):
         // 2 mm allows 0.2 N of them.
-        assert!(e < 2e-3, "finger {c}: {e} m");
+        assert!(e < 2e-3, "{backend:?} finger {c}: {e} m");
     }
 }
 
 #[test]
 fn simulator_and_kinematics_agree_on_the_tip() {
+    for backend in backends() {
+        tips_agree(backend);
+    }
+}
+
+fn tips_agree(backend: Backend) {
     // The same model file: the simulator's tip body (built from link frames and joint
     // origins) against the kinematics' tip (built from the folded joint chain), at random
     // joint angles, after a step with the joints held still.
     use rand::{Rng, SeedableRng};
     let scene = Scene::of(&common::primitive("S"));
-    let mut sim = rapier(&scene);
+    let mut sim = build(backend, &scene);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     for _ in 0..10 {
         let qs: Vec<JointAngles> = scene
@@ -134,4 +160,80 @@ fn simulator_and_kinematics_agree_on_the_tip() {
             assert!(e < 1e-3, "finger {c}: tips {e} m apart");
         }
     }
+}
+
+#[test]
+fn joint_rates_match_differences_of_joint_angles() {
+    for backend in backends() {
+        let scene = Scene::of(&common::primitive("S"));
+        let mut sim = build(backend, &scene);
+        let (q, _) = home(&scene);
+        sim.reset(&scene.start, &q);
+        // Constant torques set the fingers moving; compare the reported rates with central
+        // differences of the reported angles (both are the backend's own state).
+        let tau = vec![Vector3::new(0.05, -0.05, 0.03); scene.fingers.len()];
+        let mut history = Vec::new();
+        for _ in 0..200 {
+            sim.set_joint_torques(&tau);
+            sim.step();
+            history.push((sim.finger(0).q, sim.finger(0).qd));
+        }
+        let dt = sim.dt();
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        for k in 1..history.len() - 1 {
+            let fd = (history[k + 1].0 - history[k - 1].0) / (2.0 * dt);
+            worst = worst.max((fd - history[k].1).norm());
+            scale = scale.max(history[k].1.norm());
+        }
+        println!(
+            "{backend:?}: joint rates up to {scale:.3} rad/s, worst mismatch {worst:.4} rad/s"
+        );
+        // Semi-implicit integrators advance q with the new rate: the central difference
+        // matches it to O(Δt·q̈), a few percent of the rate here.
+        assert!(scale > 0.1, "{backend:?}: the finger did not move");
+        assert!(
+            worst < 0.05 * scale + 1e-3,
+            "{backend:?}: rates off by {worst}"
+        );
+    }
+}
+
+#[test]
+fn backends_agree_on_finger_dynamics() {
+    // The same torques (gravity compensation plus 0.01 N·m on joint 3) for 0.2 s: two
+    // independent engines integrating the same model must end at the same joint angles.
+    // Measured: within 1e-3 rad of each other (the joints move about 0.4 rad).
+    let all = backends();
+    if all.len() < 2 {
+        return;
+    }
+    let scene = Scene::of(&common::primitive("S"));
+    let (q0, _) = home(&scene);
+    let end: Vec<JointAngles> = all
+        .iter()
+        .map(|&b| {
+            let mut sim = build(b, &scene);
+            sim.reset(&scene.start, &q0);
+            for _ in 0..200 {
+                let tau: Vec<Vector3<f64>> = scene
+                    .fingers
+                    .iter()
+                    .enumerate()
+                    .map(|(c, f)| {
+                        f.gravity_torque(&sim.finger(c).q, &dexplan::world::GRAVITY)
+                            + Vector3::new(0.0, 0.0, 0.01)
+                    })
+                    .collect();
+                sim.set_joint_torques(&tau);
+                sim.step();
+            }
+            sim.finger(0).q
+        })
+        .collect();
+    let moved = (end[0] - q0[0]).norm();
+    let apart = (end[0] - end[1]).norm();
+    println!("joints moved {moved:.3} rad; backends {apart:.5} rad apart");
+    assert!(moved > 0.2);
+    assert!(apart < 5e-3, "{all:?} end {apart} rad apart");
 }

@@ -1,0 +1,204 @@
+//! MJCF for the scene, generated from the same task data and URDF model the kinematics and the
+//! Rapier backend use (one source of truth): the ground plane, the object on a free joint, and
+//! each finger as a chain of bodies with hinge joints, inertials, cylinders and the tip sphere.
+//!
+//! Contacts are listed as explicit `<pair>`s (all geoms have contype = conaffinity = 0), so
+//! object–ground gets exactly μₑ and object–finger exactly μ (MuJoCo's default would take the
+//! larger of the two geoms' coefficients); fingers touch the object only, as in Rapier.
+
+use super::{Scene, SimSettings};
+use crate::world::urdf::{Geometry, JointKind};
+use nalgebra::{Isometry3, UnitQuaternion};
+use std::fmt::Write;
+
+/// Names the backend looks bodies and joints up by.
+pub fn finger_joint_name(c: usize, k: usize) -> String {
+    format!("f{c}_j{k}")
+}
+
+/// Name of finger c's tip body.
+pub fn finger_tip_name(c: usize) -> String {
+    format!("f{c}_tip")
+}
+
+fn quat(q: &UnitQuaternion<f64>) -> String {
+    format!("{} {} {} {}", q.w, q.i, q.j, q.k)
+}
+
+fn pos(p: &Isometry3<f64>) -> String {
+    let t = p.translation.vector;
+    format!("{} {} {}", t.x, t.y, t.z)
+}
+
+/// The scene as MJCF text. Solver settings: elliptic friction cones with `impratio` 10 (so
+/// sticking contacts hold, as the plans assume), the implicit-fast integrator, Newton solver,
+/// `timestep` from the settings; contact softness `solref = "0.002 1"` (stiff, critically
+/// damped at a 2 ms time constant, twice the step).
+pub fn scene_mjcf(scene: &Scene, settings: &SimSettings) -> String {
+    let mut s = String::new();
+    let o = &scene.object;
+    let h = o.half_extents();
+    let i = &o.inertia;
+    let _ = writeln!(s, "<mujoco model=\"dexplan\">");
+    let _ = writeln!(s, "  <compiler angle=\"radian\"/>");
+    let _ = writeln!(
+        s,
+        "  <option timestep=\"{}\" gravity=\"0 0 -9.81\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"50\"/>",
+        settings.dt
+    );
+    let _ = writeln!(
+        s,
+        "  <default><geom contype=\"0\" conaffinity=\"0\" condim=\"3\" solref=\"0.002 1\"/></default>"
+    );
+    let _ = writeln!(s, "  <worldbody>");
+    let _ = writeln!(
+        s,
+        "    <geom name=\"ground\" type=\"plane\" size=\"5 5 0.1\" pos=\"0 0 {}\"/>",
+        scene.ground.height
+    );
+    let _ = writeln!(
+        s,
+        "    <body name=\"object\" pos=\"{}\" quat=\"{}\">",
+        pos(&scene.start),
+        quat(&scene.start.rotation)
+    );
+    let _ = writeln!(s, "      <freejoint name=\"object\"/>");
+    let _ = writeln!(
+        s,
+        "      <inertial pos=\"0 0 0\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>",
+        o.mass,
+        i[(0, 0)],
+        i[(1, 1)],
+        i[(2, 2)],
+        i[(0, 1)],
+        i[(0, 2)],
+        i[(1, 2)]
+    );
+    let _ = writeln!(
+        s,
+        "      <geom name=\"object\" type=\"box\" size=\"{} {} {}\" mass=\"0\"/>",
+        h.x, h.y, h.z
+    );
+    let _ = writeln!(s, "    </body>");
+    let mut pairs = vec![format!(
+        "    <pair geom1=\"object\" geom2=\"ground\" friction=\"{0} {0} 0.005 0.0001 0.0001\"/>",
+        scene.ground.mu
+    )];
+    for (c, finger) in scene.fingers.iter().enumerate() {
+        let model = &finger.model;
+        let _ = writeln!(
+            s,
+            "    <body name=\"f{c}_base\" pos=\"{}\" quat=\"{}\">",
+            pos(&finger.base),
+            quat(&finger.base.rotation)
+        );
+        let mut depth = 1;
+        let mut k = 0;
+        for (j, joint) in model.joints.iter().enumerate() {
+            let link = &model.links[joint.child];
+            let is_tip = j + 1 == model.joints.len();
+            let name = if is_tip {
+                finger_tip_name(c)
+            } else {
+                format!("f{c}_{}", link.name)
+            };
+            let indent = "  ".repeat(depth + 2);
+            let _ = writeln!(
+                s,
+                "{indent}<body name=\"{name}\" pos=\"{}\" quat=\"{}\">",
+                pos(&joint.origin),
+                quat(&joint.origin.rotation)
+            );
+            if joint.kind == JointKind::Revolute {
+                let a = joint.axis;
+                let _ = writeln!(
+                    s,
+                    "{indent}  <joint name=\"{}\" type=\"hinge\" axis=\"{} {} {}\" range=\"{} {}\" limited=\"true\" damping=\"0\" armature=\"0\"/>",
+                    finger_joint_name(c, k),
+                    a.x,
+                    a.y,
+                    a.z,
+                    joint.limits.0,
+                    joint.limits.1
+                );
+                k += 1;
+            }
+            let li = &link.inertia;
+            let _ = writeln!(
+                s,
+                "{indent}  <inertial pos=\"{} {} {}\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>",
+                link.com.x,
+                link.com.y,
+                link.com.z,
+                link.mass.max(1e-6),
+                li[(0, 0)].max(1e-9),
+                li[(1, 1)].max(1e-9),
+                li[(2, 2)].max(1e-9),
+                li[(0, 1)],
+                li[(0, 2)],
+                li[(1, 2)]
+            );
+            for (g, col) in link.collisions.iter().enumerate() {
+                let geom = format!("{name}_g{g}");
+                let shape = match col.geometry {
+                    Geometry::Sphere { radius } => {
+                        let r = if is_tip { finger.tip_radius } else { radius };
+                        format!("type=\"sphere\" size=\"{r}\"")
+                    }
+                    Geometry::Cylinder { radius, length } => {
+                        format!("type=\"cylinder\" size=\"{radius} {}\"", length / 2.0)
+                    }
+                };
+                let _ = writeln!(
+                    s,
+                    "{indent}  <geom name=\"{geom}\" {shape} pos=\"{}\" quat=\"{}\" mass=\"0\"/>",
+                    pos(&col.origin),
+                    quat(&col.origin.rotation)
+                );
+                pairs.push(format!(
+                    "    <pair geom1=\"object\" geom2=\"{geom}\" friction=\"{0} {0} 0.005 0.0001 0.0001\"/>",
+                    scene.object.mu
+                ));
+            }
+            depth += 1;
+        }
+        for d in (1..depth).rev() {
+            let _ = writeln!(s, "{}</body>", "  ".repeat(d + 2));
+        }
+        let _ = writeln!(s, "    </body>");
+    }
+    let _ = writeln!(s, "  </worldbody>");
+    let _ = writeln!(s, "  <contact>");
+    for p in pairs {
+        let _ = writeln!(s, "{p}");
+    }
+    let _ = writeln!(s, "  </contact>");
+    let _ = writeln!(s, "</mujoco>");
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scene_is_well_formed_xml_with_every_joint() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let task = crate::task::Task::load(&dir.join("scenarios/primitives/S.toml")).unwrap();
+        let xml = scene_mjcf(&Scene::of(&task), &SimSettings::default());
+        let doc = roxmltree::Document::parse(&xml).expect("well-formed");
+        let hinges = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("joint") && n.attribute("type") == Some("hinge"))
+            .count();
+        assert_eq!(hinges, 6);
+        assert_eq!(
+            doc.descendants().filter(|n| n.has_tag_name("pair")).count(),
+            1 + 2 * 3
+        );
+        assert!(
+            doc.descendants()
+                .any(|n| n.attribute("name") == Some("f1_tip"))
+        );
+    }
+}
