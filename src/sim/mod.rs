@@ -155,9 +155,10 @@ pub trait Simulator: Send {
 pub struct SimSettings {
     /// Simulation step [s] (default 0.001).
     pub dt: f64,
-    /// Velocity-solver iterations of the contact solver (default 8; Rapier's own default
-    /// is 4).
+    /// Solver iterations of Rapier's contact solver (default 2; Rapier's own default is 4).
     pub solver_iterations: usize,
+    /// Natural frequency of Rapier's contact softness [Hz] (default 100; Rapier's own is 30).
+    pub contact_hz: f64,
     /// Time the scene settles before the plan starts [s] (default 1.0).
     pub settle_s: f64,
     /// Distance from a face, along its normal, where a free finger waits [m] (default 0.03).
@@ -185,6 +186,7 @@ impl Default for SimSettings {
         Self {
             dt: 1e-3,
             solver_iterations: 2,
+            contact_hz: 100.0,
             settle_s: 1.0,
             standoff_m: 0.03,
             approach_s: 0.4,
@@ -208,6 +210,7 @@ impl SimSettings {
             "must be in (0, 0.01] s",
         )?;
         at_least_one("solver_iterations", self.solver_iterations)?;
+        positive("contact_hz", self.contact_hz)?;
         non_negative("settle_s", self.settle_s)?;
         positive("standoff_m", self.standoff_m)?;
         positive("approach_s", self.approach_s)?;

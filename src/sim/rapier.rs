@@ -3,7 +3,8 @@
 //!
 //! Integration parameters: 1 ms step (`[sim] dt`), `solver_iterations` solver iterations
 //! (default 2), Coulomb friction per contact point (not Rapier's default twist-friction
-//! approximation), gravity (0, 0, −9.81), CCD off, no sleeping. Friction: every collider uses
+//! approximation), no contact recycling, contact softness at `contact_hz` (default 100 Hz,
+//! Rapier's is 30), gravity (0, 0, −9.81), CCD off, no sleeping. Friction: every collider uses
 //! the `Min` combine rule; the object carries max(μ, μₑ), the ground μₑ and the fingers μ, so
 //! object–ground contacts get μₑ and object–finger contacts μ exactly. Fingers collide with
 //! the object only (not with each other or the ground). A joint torque τ is applied as +τ·a
@@ -124,6 +125,15 @@ impl RapierSim {
         // Rapier's default `Simplified` model adds a twist constraint over each manifold that
         // resists turning in the contact plane, which stalled the rotating primitive at 55°.
         world.integration_parameters.friction_model = FrictionModel::Coulomb;
+        // Fresh contacts every step: with Rapier's contact recycling the fingertip contacts,
+        // which slide over the faces as the cube turns, kept stale features and slipped (the
+        // rotating primitive ended 55° short; without recycling, 19°).
+        world.integration_parameters.contact_recycling = false;
+        // Stiffer contacts than Rapier's default 30 Hz (19° → 8.7° on the rotating primitive).
+        world
+            .integration_parameters
+            .contact_softness
+            .natural_frequency = settings.contact_hz as f32;
         let mu_obj = scene.object.mu.max(scene.ground.mu);
         // Ground.
         let ground_body = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(
