@@ -49,15 +49,8 @@ enum Command {
         /// One `a,b` pair of region numbers per mode (0 = free), e.g. "0,0 3,0 3,0 3,0 3,0 3,0".
         #[arg(long)]
         sequence: String,
-        /// Print the whole plan as JSON instead of a summary.
-        #[arg(long)]
-        json: bool,
-        /// Write the plan file (dexplan.plan/1) here.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Write a Rerun recording of the plan here (.rrd).
-        #[arg(long)]
-        record: Option<PathBuf>,
+        #[command(flatten)]
+        output: PlanOutputArgs,
     },
     /// Search for a feasible contact sequence with PVMCTS and print the plan found.
     Plan {
@@ -65,15 +58,8 @@ enum Command {
         scenario: PathBuf,
         #[command(flatten)]
         search: SearchArgs,
-        /// Print the outcome (status, statistics, times, plan) as JSON.
-        #[arg(long)]
-        json: bool,
-        /// Write the plan file (dexplan.plan/1) of the best plan here.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Write a Rerun recording of the plan here (.rrd).
-        #[arg(long)]
-        record: Option<PathBuf>,
+        #[command(flatten)]
+        output: PlanOutputArgs,
     },
     /// Plan a scenario, then execute the plan open-loop in physics simulation.
     Run {
@@ -140,6 +126,20 @@ enum Command {
         #[arg(long, default_value = "reports/table3.md")]
         out: PathBuf,
     },
+}
+
+/// What a planning command writes.
+#[derive(clap::Args)]
+struct PlanOutputArgs {
+    /// Print everything as JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write the plan file (dexplan.plan/1) here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a Rerun recording of the plan here (.rrd).
+    #[arg(long)]
+    record: Option<PathBuf>,
 }
 
 /// How to simulate and what to write.
@@ -243,9 +243,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Evaluate {
             scenario,
             sequence,
-            json,
-            out,
-            record,
+            output: PlanOutputArgs { json, out, record },
         } => {
             let task = Task::load(&scenario)?;
             let seq = ContactSequence::parse(&sequence, task.fingers.len())
@@ -287,9 +285,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Plan {
             scenario,
             search,
-            json,
-            out,
-            record,
+            output: PlanOutputArgs { json, out, record },
         } => {
             let task = Task::load(&scenario)?;
             let settings = search.settings(&task)?;
