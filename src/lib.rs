@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 
 pub mod inspect;
+pub mod learn;
 pub mod motion;
 pub mod plan;
 pub mod record;

@@ -1,17 +1,18 @@
 //! The `dexplan` command line: inspect, evaluate, plan, run (plan + simulate), execute, suite,
-//! table3. `main` parses the arguments; `run` does the work.
+//! compare, table3, and learning: collect, train, table1. `main` parses the arguments; `run` does the work.
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use dexplan::inspect::InspectReport;
+use dexplan::learn::{self, CollectSettings, Learned, Model, TrainSettings};
 use dexplan::plan::contact_plan::{ContactPlan, evaluate};
 use dexplan::plan::mcts::{MctsSettings, SearchOutcome, SearchStatus, plan};
-use dexplan::plan::policy::Uniform;
+use dexplan::plan::policy::{PolicyValue, Uniform};
 use dexplan::plan::sequence::ContactSequence;
 use dexplan::record::Recorder;
 use dexplan::report::baseline::Baseline;
-use dexplan::report::table3;
 use dexplan::report::{cross, plots, summary};
+use dexplan::report::{table1, table3};
 use dexplan::scenario::Suite;
 use dexplan::sim::Backend;
 use dexplan::suite::{SuiteEvent, SuiteOptions, TaskResult, execute_plan, run_suite, run_task};
@@ -102,6 +103,9 @@ enum Command {
         /// Write the simulated pose errors as the new regression baseline to this file.
         #[arg(long)]
         bless: Option<PathBuf>,
+        /// Guide the searches with this trained model (default: the untrained search).
+        #[arg(long)]
+        model: Option<PathBuf>,
     },
     /// Plans every scenario of a suite (in the loop on Rapier) and executes each plan on every
     /// backend of this build; writes the errors and speeds side by side.
@@ -124,6 +128,88 @@ enum Command {
         seeds: u64,
         /// Markdown report to write.
         #[arg(long, default_value = "reports/table3.md")]
+        out: PathBuf,
+    },
+    /// Collects self-play data: the search in training mode (softmax(U/τ) selection, run to the
+    /// budget) on random SC composites, every expanded node a sample (JSON lines; resumed when
+    /// the file exists with the same settings).
+    Collect {
+        /// Dataset file to write.
+        #[arg(long, default_value = "data/sc96.jsonl")]
+        out: PathBuf,
+        /// Tasks (task i uses motion seed SEED + i).
+        #[arg(long, default_value_t = CollectSettings::default().tasks)]
+        tasks: usize,
+        /// Evaluations per search.
+        #[arg(long, default_value_t = CollectSettings::default().budget)]
+        budget: usize,
+        /// SC segments per task (T = 48 per segment).
+        #[arg(long, default_value_t = CollectSettings::default().segments)]
+        segments: usize,
+        /// First motion seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Temperature τ of the selection.
+        #[arg(long, default_value_t = CollectSettings::default().temperature)]
+        temperature: f64,
+        /// Searches run in parallel.
+        #[arg(long, default_value_t = 2)]
+        workers: usize,
+        /// Base scenario (only its motion is replaced).
+        #[arg(long, default_value = learn::tasks::BASE_SCENARIO)]
+        scenario: PathBuf,
+        /// Start afresh instead of resuming.
+        #[arg(long)]
+        fresh: bool,
+    },
+    /// Trains the value classifier and the policy-value network on a dataset and writes the
+    /// model file, printing each epoch's losses and accuracy.
+    Train {
+        /// Dataset file from `collect`.
+        #[arg(long, default_value = "data/sc96.jsonl")]
+        data: PathBuf,
+        /// Model file to write.
+        #[arg(long, default_value = "assets/models/sc96.json")]
+        out: PathBuf,
+        /// Seed of weights, split, shuffling and dropout.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Most epochs per network.
+        #[arg(long, default_value_t = TrainSettings::default().epochs)]
+        epochs: usize,
+        /// Epochs without a better validation loss before stopping.
+        #[arg(long, default_value_t = TrainSettings::default().patience)]
+        patience: usize,
+        /// Mini-batch size.
+        #[arg(long, default_value_t = TrainSettings::default().batch)]
+        batch: usize,
+        /// Adam step size.
+        #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
+        learning_rate: f64,
+        /// Print every epoch (default: only the improving ones and the last).
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// Runs paper Table I: random SC composites of several lengths planned by the untrained and
+    /// the learned search; writes the report with the paper's numbers beside.
+    Table1 {
+        /// Model file of the learned search.
+        #[arg(long, default_value = "assets/models/sc96.json")]
+        model: PathBuf,
+        /// Segments per task, comma-separated (T = 48 per segment).
+        #[arg(long, default_value = "1,2,3,4,6,8", value_delimiter = ',')]
+        segments: Vec<usize>,
+        /// Tasks per length.
+        #[arg(long, default_value_t = 20)]
+        tasks: usize,
+        /// Evaluation budget.
+        #[arg(long, default_value_t = 50)]
+        budget: usize,
+        /// Tasks planned in parallel.
+        #[arg(long, default_value_t = 2)]
+        workers: usize,
+        /// Markdown report to write (the runs go beside it as .jsonl).
+        #[arg(long, default_value = "reports/table1.md")]
         out: PathBuf,
     },
 }
@@ -168,6 +254,21 @@ struct SearchArgs {
     /// Evaluations run in parallel (default: the scenario's, 1).
     #[arg(long)]
     threads: Option<usize>,
+    /// Guide the search with this trained model (default: the untrained search).
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+/// The guide of a search: the model file's, checked against the tasks, or the untrained one.
+fn guide(model: Option<&Path>, tasks: &[&Task]) -> Result<Box<dyn PolicyValue>> {
+    let Some(path) = model else {
+        return Ok(Box::new(Uniform));
+    };
+    let m = Model::load(path)?;
+    for task in tasks {
+        m.check_task(task, path)?;
+    }
+    Ok(Box::new(Learned::new(m, "trained")))
 }
 
 impl SearchArgs {
@@ -216,6 +317,13 @@ fn main() -> ExitCode {
     // SAFETY: restoring the default disposition of SIGPIPE before any other thread exists.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    // candle's matrix products use RAYON_NUM_THREADS threads: one is the fastest for these small
+    // networks (measured: 8.8 ms a training step with one, 16.7 ms with two) and leaves the
+    // cores to the searches.
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        // SAFETY: no other thread exists yet.
+        unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
     match run(Cli::parse()) {
         Ok(code) => code,
@@ -289,7 +397,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
         } => {
             let task = Task::load(&scenario)?;
             let settings = search.settings(&task)?;
-            let outcome = plan(&task, &Uniform, &settings);
+            let policy = guide(search.model.as_deref(), &[&task])?;
+            let outcome = plan(&task, policy.as_ref(), &settings);
             if let Some(p) = &outcome.plan {
                 if let Some(path) = &out {
                     write_plan(path, p)?;
@@ -318,7 +427,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let backend = Backend::parse(&backend).context("--backend")?;
             let mut task = Task::load(&scenario)?;
             task.planner.mcts = search.settings(&task)?;
-            let output = run_task(&task, &scenario, &Uniform, backend, record.as_deref())?;
+            let policy = guide(search.model.as_deref(), &[&task])?;
+            let output = run_task(
+                &task,
+                &scenario,
+                policy.as_ref(),
+                backend,
+                record.as_deref(),
+            )?;
             if json {
                 let value = serde_json::json!({
                     "result": output.result,
@@ -391,12 +507,24 @@ fn run(cli: Cli) -> Result<ExitCode> {
             record,
             fresh,
             bless,
+            model,
         } => {
             let backend = Backend::parse(&backend).context("--backend")?;
             if threads == 0 {
                 anyhow::bail!("--threads must be at least 1");
             }
             let suite_def = Suite::load(&suite)?;
+            let policy = match &model {
+                Some(_) => {
+                    let tasks: Vec<Task> = suite_def
+                        .scenarios
+                        .iter()
+                        .map(|p| Task::load(p))
+                        .collect::<Result<_, _>>()?;
+                    guide(model.as_deref(), &tasks.iter().collect::<Vec<_>>())?
+                }
+                None => Box::new(Uniform),
+            };
             let results_file = out.join("results.jsonl");
             if fresh && results_file.exists() {
                 std::fs::remove_file(&results_file)
@@ -416,21 +544,26 @@ fn run(cli: Cli) -> Result<ExitCode> {
             };
             let mut failures = 0;
             let say = |line: String| bar.suspend(|| println!("{line}"));
-            let results = run_suite(&suite_def.scenarios, &Uniform, &options, &mut |event| {
-                match event {
-                    SuiteEvent::Resumed(r) => say(format!(
-                        "{} (resumed from {})",
-                        result_line(r),
-                        results_file.display()
-                    )),
-                    SuiteEvent::Done(r) => say(result_line(r)),
-                    SuiteEvent::Failed(path, e) => {
-                        failures += 1;
-                        say(format!("{}: failed: {e}", path.display()));
+            let results = run_suite(
+                &suite_def.scenarios,
+                policy.as_ref(),
+                &options,
+                &mut |event| {
+                    match event {
+                        SuiteEvent::Resumed(r) => say(format!(
+                            "{} (resumed from {})",
+                            result_line(r),
+                            results_file.display()
+                        )),
+                        SuiteEvent::Done(r) => say(result_line(r)),
+                        SuiteEvent::Failed(path, e) => {
+                            failures += 1;
+                            say(format!("{}: failed: {e}", path.display()));
+                        }
                     }
-                }
-                bar.inc(1);
-            })?;
+                    bar.inc(1);
+                },
+            )?;
             bar.finish_and_clear();
             let command = std::env::args().collect::<Vec<_>>().join(" ");
             let md = summary::suite_markdown(
@@ -537,8 +670,194 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 raw.display()
             );
         }
+        Command::Collect {
+            out,
+            tasks,
+            budget,
+            segments,
+            seed,
+            temperature,
+            workers,
+            scenario,
+            fresh,
+        } => {
+            let settings = CollectSettings {
+                scenario,
+                tasks,
+                segments,
+                budget,
+                seed,
+                temperature,
+            };
+            collect_data(&settings, &out, workers, fresh)?;
+        }
+        Command::Train {
+            data,
+            out,
+            seed,
+            epochs,
+            patience,
+            batch,
+            learning_rate,
+            verbose,
+        } => {
+            let settings = TrainSettings {
+                seed,
+                epochs,
+                patience,
+                batch,
+                learning_rate,
+                ..TrainSettings::default()
+            };
+            train_model(&data, &out, &settings, verbose)?;
+        }
+        Command::Table1 {
+            model,
+            segments,
+            tasks,
+            budget,
+            workers,
+            out,
+        } => {
+            let settings = table1::Table1Settings {
+                segments,
+                tasks,
+                budget,
+                workers,
+                ..table1::Table1Settings::default()
+            };
+            run_table1(&settings, &model, &out)?;
+        }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `dexplan collect`: the collection with a progress bar and a closing line.
+fn collect_data(settings: &CollectSettings, out: &Path, workers: usize, fresh: bool) -> Result<()> {
+    let started = std::time::Instant::now();
+    let bar = indicatif::ProgressBar::new(settings.tasks as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} tasks {elapsed} (ETA {eta}) {msg}",
+        )
+        .expect("a valid template"),
+    );
+    let (mut samples, mut positives, mut feasible) = (0, 0, 0);
+    let written = learn::collect(settings, out, workers, fresh, &mut |r| {
+        samples += r.samples.len();
+        positives += r.samples.iter().filter(|s| s.positive()).count();
+        feasible += (r.feasible > 0) as usize;
+        bar.inc(1);
+        bar.set_message(format!("{samples} samples, {positives} positive"));
+    })?;
+    bar.finish_and_clear();
+    let data = learn::Dataset::load(out)?;
+    println!(
+        "{written} tasks collected in {:.1} s ({} in the file, {feasible} of the new ones with a feasible sequence); {samples} new samples, {positives} positive; written to {}",
+        started.elapsed().as_secs_f64(),
+        data.tasks.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `dexplan train`: trains, prints the epochs, writes the model.
+fn train_model(data: &Path, out: &Path, settings: &TrainSettings, verbose: bool) -> Result<()> {
+    let started = std::time::Instant::now();
+    let dataset = learn::Dataset::load(data)?;
+    let model = learn::train(&dataset, data, settings, &mut |e| {
+        if verbose || e.best || e.epoch == 1 {
+            println!(
+                "{:?} epoch {:>3}: train loss {:.4}, validation loss {:.4}, accuracy {:.3}{}",
+                e.net,
+                e.epoch,
+                e.train_loss,
+                e.validation_loss,
+                e.validation_accuracy,
+                if e.best { " *" } else { "" }
+            );
+        }
+    })?;
+    model.save(out)?;
+    let i = &model.info;
+    println!(
+        "classifier: best epoch {} of {}, validation balanced accuracy {:.3} (positives weighted {:.2}); policy-value: best epoch {} of {}, validation top-1 {:.3}",
+        i.classifier.best_epoch,
+        i.classifier.epochs,
+        i.classifier.validation_accuracy,
+        i.classifier.positive_weight,
+        i.policy_value.best_epoch,
+        i.policy_value.epochs,
+        i.policy_value.validation_accuracy
+    );
+    println!(
+        "trained on {} samples ({} positive) of {} tasks in {:.1} s; model written to {}",
+        i.data.samples,
+        i.data.positives,
+        i.data.tasks,
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `dexplan table1`: both searches on every test task, the report and the raw runs.
+fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Result<()> {
+    let started = std::time::Instant::now();
+    let learned = Learned::new(Model::load(model)?, "trained");
+    let probe = learn::tasks::composite_task(&settings.scenario, 1, 0)?;
+    learned.model().check_task(&probe, model)?;
+    let guides: [(&str, &dyn PolicyValue); 2] = [("untrained", &Uniform), ("trained", &learned)];
+    let runs = table1::run_table1(settings, &guides, &|r| {
+        println!(
+            "T = {:>3} task {:>2} {:>9}: {:?} after {:>2} evaluations, {:.2} s",
+            r.steps,
+            r.motion_seed % 1000,
+            r.model,
+            r.run.status,
+            r.run.evaluations,
+            r.run.time_s
+        );
+    })?;
+    let segments: Vec<String> = settings.segments.iter().map(|k| k.to_string()).collect();
+    let command = format!(
+        "cargo run -- table1 --model {} --segments {} --tasks {} --budget {} --workers {} --out {}",
+        model.display(),
+        segments.join(","),
+        settings.tasks,
+        settings.budget,
+        settings.workers,
+        out.display()
+    );
+    let i = &learned.model().info;
+    let notes = format!(
+        "Model `{}`: trained on {} tasks of {} SC segments ({} samples, {} positive; collected with budget {}, τ = {}), classifier validation balanced accuracy {:.3}, policy top-1 {:.3}. Whole table: {:.0} s.",
+        model.display(),
+        i.data.tasks,
+        i.data.settings.segments,
+        i.data.samples,
+        i.data.positives,
+        i.data.settings.budget,
+        i.data.settings.temperature,
+        i.classifier.validation_accuracy,
+        i.policy_value.validation_accuracy,
+        started.elapsed().as_secs_f64()
+    );
+    std::fs::write(out, table1::markdown(&runs, settings, &notes, &command))
+        .with_context(|| format!("{}: cannot write", out.display()))?;
+    let raw = out.with_extension("jsonl");
+    let lines: Vec<String> = runs
+        .iter()
+        .map(serde_json::to_string)
+        .collect::<Result<_, _>>()?;
+    std::fs::write(&raw, lines.join("\n") + "\n")
+        .with_context(|| format!("{}: cannot write", raw.display()))?;
+    println!(
+        "report written to {} (runs in {})",
+        out.display(),
+        raw.display()
+    );
+    Ok(())
 }
 
 fn record_plan(path: Option<&Path>, task: &Task, plan: &ContactPlan) -> Result<()> {

@@ -9,7 +9,7 @@
 
 use crate::plan::contact_plan::{ContactPlan, evaluate};
 use crate::plan::modes::{Mode, ModeRules};
-use crate::plan::policy::{PolicyInput, PolicyValue};
+use crate::plan::policy::{PolicyInput, PolicyValue, intermediate_goal};
 use crate::plan::sequence::ContactSequence;
 use crate::settings::{Invalid, at_least_one, non_negative};
 use crate::task::Task;
@@ -63,6 +63,36 @@ impl MctsSettings {
         non_negative("virtual_loss", self.virtual_loss)?;
         at_least_one("rollout_node_limit", self.rollout_node_limit)
     }
+}
+
+/// How the search picks a child on the way down.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Exploration {
+    /// The child with the best PUCT score U (planning).
+    #[default]
+    Greedy,
+    /// A child drawn with probability softmax(U/τ) (self-play data collection, paper III-A-5):
+    /// the search spreads over more of the tree and its visit counts make policy targets.
+    Softmax {
+        /// Temperature τ (the authors use 0.1).
+        temperature: f64,
+    },
+}
+
+/// An expanded node of the tree, as learning reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeRecord {
+    /// The modes chosen on the way to the node (the state).
+    pub chosen: Vec<Mode>,
+    /// Its legal actions (indices into the rules' modes), in the order of `child_visits`.
+    pub legal: Vec<usize>,
+    /// Visits of each child.
+    pub child_visits: Vec<f64>,
+    /// Visits of the node.
+    pub visits: f64,
+    /// Sum of the values backed up through the node.
+    pub value_sum: f64,
 }
 
 /// How a search ended.
@@ -155,17 +185,25 @@ pub struct ChildStats {
 /// Q = W/N (0 when unvisited) and ΣN the parent's visits. Returns every index within 1e-12 of
 /// the best score (the caller breaks ties).
 pub fn puct_best(children: &[ChildStats], parent_visits: f64, c: f64) -> Vec<usize> {
-    let score = |k: &ChildStats| {
-        let q = if k.visits > 0.0 {
-            k.value_sum / k.visits
-        } else {
-            0.0
-        };
-        q + c * k.prior * parent_visits.max(0.0).sqrt() / (1.0 + k.visits)
-    };
-    let best = children.iter().map(score).fold(f64::NEG_INFINITY, f64::max);
+    let scores = puct_scores(children, parent_visits, c);
+    let best = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     (0..children.len())
-        .filter(|&i| score(&children[i]) >= best - 1e-12)
+        .filter(|&i| scores[i] >= best - 1e-12)
+        .collect()
+}
+
+/// The PUCT score U = Q + c·P·√(ΣN)/(1 + N) of every child (Q = 0 when unvisited).
+pub fn puct_scores(children: &[ChildStats], parent_visits: f64, c: f64) -> Vec<f64> {
+    children
+        .iter()
+        .map(|k| {
+            let q = if k.visits > 0.0 {
+                k.value_sum / k.visits
+            } else {
+                0.0
+            };
+            q + c * k.prior * parent_visits.max(0.0).sqrt() / (1.0 + k.visits)
+        })
         .collect()
 }
 
@@ -193,6 +231,7 @@ pub struct Search<'a> {
     /// Sequences sent for evaluation in the current round.
     pending: HashSet<Vec<Mode>>,
     rng: ChaCha8Rng,
+    exploration: Exploration,
     stats: SearchStats,
     legal_sums: Vec<(f64, usize)>,
     ik_time: f64,
@@ -223,6 +262,7 @@ impl<'a> Search<'a> {
             task,
             policy,
             rng: ChaCha8Rng::seed_from_u64(settings.seed),
+            exploration: Exploration::Greedy,
             settings,
             rules,
             nodes: vec![Node {
@@ -250,6 +290,12 @@ impl<'a> Search<'a> {
             feasible: 0,
             end: None,
         }
+    }
+
+    /// The same search picking children by `exploration` instead of the best PUCT score.
+    pub fn with_exploration(mut self, exploration: Exploration) -> Self {
+        self.exploration = exploration;
+        self
     }
 
     /// The mode-rules of the task (legal actions).
@@ -284,12 +330,38 @@ impl<'a> Search<'a> {
                 value_sum: self.nodes[c].value_sum,
             })
             .collect();
-        let best = puct_best(&stats, self.nodes[node].visits, self.settings.c_puct);
+        let parent_visits = self.nodes[node].visits;
+        if let Exploration::Softmax { temperature } = self.exploration {
+            let scores = puct_scores(&stats, parent_visits, self.settings.c_puct);
+            return self.draw_softmax(&scores, temperature).map(|k| open[k]);
+        }
+        let best = puct_best(&stats, parent_visits, self.settings.c_puct);
         match best.len() {
             0 => None,
             1 => Some(open[best[0]]),
             k => Some(open[best[self.rng.gen_range(0..k)]]),
         }
+    }
+
+    /// An index drawn with probability softmax(scores/τ); `None` when there is none.
+    fn draw_softmax(&mut self, scores: &[f64], temperature: f64) -> Option<usize> {
+        let top = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let weights: Vec<f64> = scores
+            .iter()
+            .map(|u| ((u - top) / temperature.max(1e-9)).exp())
+            .collect();
+        let total: f64 = weights.iter().sum();
+        if weights.is_empty() || !total.is_finite() {
+            return None;
+        }
+        let mut x = self.rng.gen_range(0.0..total);
+        for (k, w) in weights.iter().enumerate() {
+            if x < *w {
+                return Some(k);
+            }
+            x -= w;
+        }
+        Some(weights.len() - 1)
     }
 
     /// Walks down by PUCT to a leaf (unexpanded or terminal), adding virtual loss on the way.
@@ -343,15 +415,11 @@ impl<'a> Search<'a> {
 
     /// The policy's prior and value at a state with the given legal actions.
     fn guide(&self, chosen: &[Mode], legal: &[usize]) -> (Vec<f64>, f64) {
-        let traj = &self.task.trajectory;
-        let d = traj.timing.mode_steps;
-        let now = (chosen.len() * d).min(traj.len() - 1);
-        let ahead = (now + self.settings.goal_horizon).min(traj.len() - 1);
         let modes: Vec<&Mode> = legal.iter().map(|&a| &self.rules.modes[a]).collect();
         let input = PolicyInput {
             chosen,
             legal: &modes,
-            goal: [traj.steps[now].pose, traj.steps[ahead].pose],
+            goal: intermediate_goal(self.task, chosen.len(), self.settings.goal_horizon),
             depth: self.rules.depth(),
         };
         let (prior, value) = self.policy.evaluate(&input);
@@ -621,6 +689,23 @@ impl<'a> Search<'a> {
             stats,
             evaluated: self.evaluated.clone(),
         }
+    }
+
+    /// Every expanded node with at least one child, in the order they were created.
+    pub fn expanded_nodes(&self) -> Vec<NodeRecord> {
+        (0..self.nodes.len())
+            .filter(|&i| self.nodes[i].expanded && !self.nodes[i].children.is_empty())
+            .map(|i| {
+                let n = &self.nodes[i];
+                NodeRecord {
+                    chosen: self.modes_of(i),
+                    legal: n.children.iter().map(|&c| self.nodes[c].action).collect(),
+                    child_visits: n.children.iter().map(|&c| self.nodes[c].visits).collect(),
+                    visits: n.visits,
+                    value_sum: n.value_sum,
+                }
+            })
+            .collect()
     }
 
     /// Feasible plans found so far.

@@ -2,7 +2,18 @@
 //! of a state, conditioned on the task's intermediate goal; `Uniform` is the untrained one.
 
 use crate::plan::modes::Mode;
+use crate::task::Task;
 use nalgebra::Isometry3;
+
+/// The intermediate goal λ_n = [q(nd), q(nd + h)] of planning step n (paper III-A-5), both
+/// steps clamped to the end of the motion.
+pub fn intermediate_goal(task: &Task, n: usize, horizon: usize) -> [Isometry3<f64>; 2] {
+    let traj = &task.trajectory;
+    let last = traj.len().saturating_sub(1);
+    let now = (n * traj.timing.mode_steps).min(last);
+    let ahead = (now + horizon).min(last);
+    [traj.steps[now].pose, traj.steps[ahead].pose]
+}
 
 /// What a policy sees at planning step n (paper III-A-5).
 #[derive(Debug, Clone)]

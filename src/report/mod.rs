@@ -5,6 +5,7 @@ pub mod cross;
 pub mod paper;
 pub mod plots;
 pub mod summary;
+pub mod table1;
 pub mod table3;
 
 use std::fmt::Write;

@@ -31,3 +31,43 @@ pub fn dexplan(args: &[&str]) -> std::process::Output {
         .output()
         .expect("the dexplan binary runs")
 }
+
+/// A model with freshly initialised weights (what training starts from) for `regions` regions
+/// and two fingers, goal features normalised by identity statistics.
+pub fn fresh_model(regions: usize, seed: u64) -> dexplan::learn::Model {
+    use dexplan::learn::features::ActionSpace;
+    use dexplan::learn::model::{DataSummary, FitReport, ModelInfo};
+    use dexplan::learn::net::{Net, NetKind, Normalization};
+    use dexplan::learn::{CollectSettings, TrainSettings};
+    let training = TrainSettings::default();
+    let actions = ActionSpace::new(2, regions).len();
+    let net = |kind, s| Net::init(kind, &training.net, actions, s).unwrap();
+    let (classifier, policy_value) = (
+        net(NetKind::Classifier, seed),
+        net(NetKind::PolicyValue, seed + 1),
+    );
+    dexplan::learn::Model {
+        info: ModelInfo {
+            fingers: 2,
+            regions,
+            goal_horizon: 8,
+            data: DataSummary {
+                file: "none".into(),
+                settings: CollectSettings::default(),
+                tasks: 0,
+                samples: 0,
+                positives: 0,
+                validation_tasks: 0,
+            },
+            classifier: FitReport::default(),
+            policy_value: FitReport::default(),
+            normalization: Normalization {
+                mean: vec![0.0; 12],
+                std: vec![1.0; 12],
+            },
+            training,
+        },
+        classifier,
+        policy_value,
+    }
+}
