@@ -268,7 +268,7 @@ fn guide(model: Option<&Path>, tasks: &[&Task]) -> Result<Box<dyn PolicyValue>> 
     for task in tasks {
         m.check_task(task, path)?;
     }
-    Ok(Box::new(Learned::new(m, "trained")))
+    Ok(Box::new(Learned::new(m, "trained")?))
 }
 
 impl SearchArgs {
@@ -768,12 +768,13 @@ fn train_model(data: &Path, out: &Path, settings: &TrainSettings, verbose: bool)
     let model = learn::train(&dataset, data, settings, &mut |e| {
         if verbose || e.best || e.epoch == 1 {
             println!(
-                "{:?} epoch {:>3}: train loss {:.4}, validation loss {:.4}, accuracy {:.3}{}",
+                "{:?} epoch {:>3}: train loss {:.4}, validation loss {:.4}, accuracy {:.3} ({:.1} s){}",
                 e.net,
                 e.epoch,
                 e.train_loss,
                 e.validation_loss,
                 e.validation_accuracy,
+                e.seconds,
                 if e.best { " *" } else { "" }
             );
         }
@@ -804,7 +805,7 @@ fn train_model(data: &Path, out: &Path, settings: &TrainSettings, verbose: bool)
 /// `dexplan table1`: both searches on every test task, the report and the raw runs.
 fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Result<()> {
     let started = std::time::Instant::now();
-    let learned = Learned::new(Model::load(model)?, "trained");
+    let learned = Learned::new(Model::load(model)?, "trained")?;
     let probe = learn::tasks::composite_task(&settings.scenario, 1, 0)?;
     learned.model().check_task(&probe, model)?;
     let guides: [(&str, &dyn PolicyValue); 2] = [("untrained", &Uniform), ("trained", &learned)];

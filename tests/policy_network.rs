@@ -78,7 +78,7 @@ fn guide_on(model: Model, legal: &[usize]) -> (Vec<f64>, f64) {
         ],
         depth: 6,
     };
-    Learned::new(model, "test").evaluate(&input)
+    Learned::new(model, "test").unwrap().evaluate(&input)
 }
 
 fn with_classifier_bias(mut model: Model, bias: f32) -> Model {
@@ -185,6 +185,30 @@ fn bad_model_files_are_clear_errors() {
     assert!(e.contains("`classifier`") && e.contains("shape"), "{e}");
     let e = Model::load(&temp("nowhere.json")).unwrap_err().to_string();
     assert!(e.contains("nowhere.json"), "{e}");
+}
+
+#[test]
+fn the_search_path_agrees_with_the_tensor_path() {
+    // The guide's plain-loop forward pass against candle's batched one, on random states.
+    let model = common::fresh_model(5, 6);
+    let learned = Learned::new(model.clone(), "test").unwrap();
+    for k in 0..20u8 {
+        let g = goal(k as f64 * 0.3);
+        let modes: Vec<u8> = (0..k % 13).map(|i| (i * 7 + k) % 31).collect();
+        let legal: Vec<u8> = (0..31).filter(|a| (a + k) % 3 != 0).collect();
+        let state = StateView {
+            modes: &modes,
+            goal: &g,
+            legal: &legal,
+        };
+        let (p1, prior1, v1) = model.predict(&state).unwrap();
+        let (p2, prior2, v2) = learned.predict(&state);
+        assert!((p1 - p2).abs() < 1e-5, "classifier {p1} vs {p2}");
+        assert!((v1 - v2).abs() < 1e-5, "value {v1} vs {v2}");
+        for (a, b) in prior1.iter().zip(&prior2) {
+            assert!((a - b).abs() < 1e-5, "prior {a} vs {b}");
+        }
+    }
 }
 
 #[test]

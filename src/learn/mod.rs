@@ -4,6 +4,7 @@
 
 pub mod data;
 pub mod features;
+pub mod infer;
 pub mod model;
 pub mod net;
 pub mod tasks;

@@ -6,6 +6,7 @@
 use super::LearnError;
 use super::data::CollectSettings;
 use super::features::{ActionSpace, goal_features};
+use super::infer::Compiled;
 use super::net::{Batch, Net, NetKind, Normalization, StateView, StoredTensor};
 use super::train::TrainSettings;
 use crate::plan::policy::{PolicyInput, PolicyValue};
@@ -231,28 +232,42 @@ impl Model {
     }
 }
 
-/// The learned guide of the search.
+/// The learned guide of the search (single-state queries through [`Compiled`] networks).
 #[derive(Debug, Clone)]
 pub struct Learned {
     model: Model,
+    classifier: Compiled,
+    policy_value: Compiled,
     space: ActionSpace,
     name: String,
 }
 
 impl Learned {
     /// The guide of a loaded model, named for reports.
-    pub fn new(model: Model, name: impl Into<String>) -> Self {
-        let space = ActionSpace::new(model.info.fingers, model.info.regions);
-        Self {
+    pub fn new(model: Model, name: impl Into<String>) -> Result<Self, LearnError> {
+        Ok(Self {
+            classifier: Compiled::new(&model.classifier)?,
+            policy_value: Compiled::new(&model.policy_value)?,
+            space: ActionSpace::new(model.info.fingers, model.info.regions),
             model,
-            space,
             name: name.into(),
-        }
+        })
     }
 
     /// The model.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// As [`Model::predict`]: the classifier's probability, the prior over the whole action
+    /// space (illegal actions 0) and the value.
+    pub fn predict(&self, state: &StateView) -> (f64, Vec<f64>, f64) {
+        let norm = &self.model.info.normalization;
+        let (z, _) = self.classifier.forward(state, norm);
+        let p = 1.0 / (1.0 + (-z[0]).exp());
+        let (logp, value) = self.policy_value.forward(state, norm);
+        let prior = logp.iter().map(|l| l.exp()).collect();
+        (p, prior, value.unwrap_or(0.0))
     }
 }
 
@@ -276,16 +291,16 @@ impl PolicyValue for Learned {
             goal: &goal,
             legal: &legal,
         };
-        match self.model.predict(&state) {
-            Ok((p, prior, value)) if p > 0.5 => {
-                let prior: Vec<f64> = legal.iter().map(|&a| prior[a as usize]).collect();
-                if prior.iter().sum::<f64>() > 0.0 {
-                    (prior, value)
-                } else {
-                    uniform()
-                }
-            }
-            _ => uniform(),
+        let (p, prior, value) = self.predict(&state);
+        if p <= 0.5 {
+            return uniform();
+        }
+        let prior: Vec<f64> = legal.iter().map(|&a| prior[a as usize]).collect();
+        let total: f64 = prior.iter().sum();
+        if total.is_finite() && total > 0.0 {
+            (prior.iter().map(|x| x / total).collect(), value)
+        } else {
+            uniform()
         }
     }
 

@@ -93,6 +93,8 @@ pub struct EpochLog {
     pub validation_accuracy: f64,
     /// Whether this epoch is the best so far (the one kept).
     pub best: bool,
+    /// Wall time of the epoch's training steps [s].
+    pub seconds: f64,
 }
 
 /// Loss and accuracy of a network on some samples.
@@ -242,6 +244,7 @@ impl Fit<'_> {
         let mut since = 0;
         for epoch in 1..=s.epochs {
             order.shuffle(&mut rng);
+            let t0 = std::time::Instant::now();
             let mut total = 0.0;
             for chunk in order.chunks(s.batch) {
                 let rows: Vec<&Sample> = chunk.iter().map(|&i| fit_set[i]).collect();
@@ -249,6 +252,7 @@ impl Fit<'_> {
                 opt.backward_step(&loss.0)?;
                 total += loss.1 * rows.len() as f64;
             }
+            let seconds = t0.elapsed().as_secs_f64();
             let train_loss = total / fit_set.len() as f64;
             let score = if val.is_empty() {
                 let mut sc = self.score(&net, fit_set, weight)?;
@@ -277,6 +281,7 @@ impl Fit<'_> {
                 validation_loss: score.loss,
                 validation_accuracy: score.accuracy,
                 best: improved,
+                seconds,
             });
             if since >= s.patience {
                 break;

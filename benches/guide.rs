@@ -1,0 +1,42 @@
+//! One query of the learned guide (classifier, then policy-value network, on one state) at the
+//! depths of T = 96, 192 and 384, next to the untrained guide. Run with `cargo bench --bench guide`
+//! (`RAYON_NUM_THREADS=1`, as the `dexplan` command sets, is the speed the search sees).
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use dexplan::learn::features::ActionSpace;
+use dexplan::learn::{Learned, Model};
+use dexplan::plan::policy::{PolicyInput, PolicyValue, Uniform};
+use nalgebra::Isometry3;
+use std::path::Path;
+
+fn bench(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/sc96.json");
+    let model = Model::load(&path).expect("the shipped model loads");
+    let learned = Learned::new(model, "trained").expect("the model compiles");
+    let space = ActionSpace::new(2, 5);
+    let legal: Vec<&Vec<usize>> = space.modes.iter().take(12).collect();
+    let goal = [
+        Isometry3::translation(0.01, 0.02, 0.05),
+        Isometry3::translation(0.01, 0.03, 0.05),
+    ];
+    let mut group = c.benchmark_group("guide");
+    for modes in [12, 24, 48] {
+        let chosen = vec![space.modes[8].clone(); modes - 1];
+        let input = PolicyInput {
+            chosen: &chosen,
+            legal: &legal,
+            goal,
+            depth: modes,
+        };
+        group.bench_with_input(BenchmarkId::new("learned", modes), &input, |b, i| {
+            b.iter(|| learned.evaluate(i))
+        });
+        group.bench_with_input(BenchmarkId::new("untrained", modes), &input, |b, i| {
+            b.iter(|| Uniform.evaluate(i))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
