@@ -809,7 +809,16 @@ fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Re
     let probe = learn::tasks::composite_task(&settings.scenario, 1, 0)?;
     learned.model().check_task(&probe, model)?;
     let guides: [(&str, &dyn PolicyValue); 2] = [("untrained", &Uniform), ("trained", &learned)];
-    let runs = table1::run_table1(settings, &guides, &|r| {
+    let sets = table1::test_tasks(settings)?;
+    for set in &sets {
+        println!(
+            "{} segments: {} test tasks ({} seeds passed over: no complete legal sequence)",
+            set.segments,
+            set.tasks.len(),
+            set.skipped
+        );
+    }
+    let runs = table1::run_table1(settings, &sets, &guides, &|r| {
         println!(
             "T = {:>3} task {:>2} {:>9}: {:?} after {:>2} evaluations, {:.2} s",
             r.steps,
@@ -819,7 +828,7 @@ fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Re
             r.run.evaluations,
             r.run.time_s
         );
-    })?;
+    });
     let segments: Vec<String> = settings.segments.iter().map(|k| k.to_string()).collect();
     let command = format!(
         "cargo run -- table1 --model {} --segments {} --tasks {} --budget {} --workers {} --out {}",
@@ -844,8 +853,11 @@ fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Re
         i.policy_value.validation_accuracy,
         started.elapsed().as_secs_f64()
     );
-    std::fs::write(out, table1::markdown(&runs, settings, &notes, &command))
-        .with_context(|| format!("{}: cannot write", out.display()))?;
+    std::fs::write(
+        out,
+        table1::markdown(&runs, &sets, settings, &notes, &command),
+    )
+    .with_context(|| format!("{}: cannot write", out.display()))?;
     let raw = out.with_extension("jsonl");
     let lines: Vec<String> = runs
         .iter()

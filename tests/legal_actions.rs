@@ -107,3 +107,43 @@ fn an_unreachable_region_never_appears() {
         }
     }
 }
+
+/// Depth-first search for one complete legal sequence through `legal` (the second method).
+fn some_sequence(r: &ModeRules, chosen: &mut Vec<Mode>) -> bool {
+    if chosen.len() == r.depth() {
+        return true;
+    }
+    for a in r.legal(chosen) {
+        chosen.push(r.modes[a].clone());
+        if some_sequence(r, chosen) {
+            return true;
+        }
+        chosen.pop();
+    }
+    false
+}
+
+#[test]
+fn a_task_without_a_complete_sequence_is_recognised() {
+    // The primitives have sequences; some long random composites wander out of reach (motion
+    // seed 10006 of six segments does).
+    let mut seen = [false; 2];
+    let tasks = ["S", "SC", "R", "L", "P"]
+        .map(common::primitive)
+        .into_iter()
+        .chain([0, 1, 10006].map(|seed| {
+            dexplan::learn::tasks::composite_task(
+                &common::repo(dexplan::learn::tasks::BASE_SCENARIO),
+                6,
+                seed,
+            )
+            .unwrap()
+        }));
+    for task in tasks {
+        let r = rules(&task);
+        let fast = r.has_complete_sequence();
+        assert_eq!(fast, some_sequence(&r, &mut Vec::new()), "{}", task.name);
+        seen[fast as usize] = true;
+    }
+    assert_eq!(seen, [true, true], "both cases occur");
+}

@@ -119,6 +119,24 @@ impl ModeRules {
         self.is_static.len()
     }
 
+    /// Whether any complete legal sequence exists: a forward pass over the set of modes that
+    /// can be reached at each planning step.
+    pub fn has_complete_sequence(&self) -> bool {
+        let all = 0..self.modes.len();
+        let mut live: Vec<usize> = all.clone().filter(|&a| self.allowed[0][a]).collect();
+        for n in 1..self.depth() {
+            live = all
+                .clone()
+                .filter(|&a| self.allowed[n][a])
+                .filter(|&a| {
+                    live.iter()
+                        .any(|&p| self.transition_allowed(&self.modes[p], &self.modes[a], n))
+                })
+                .collect();
+        }
+        self.depth() > 0 && !live.is_empty()
+    }
+
     /// Whether mode `next` may follow mode `prev` from planning step n − 1 to n: no change, or
     /// one finger making or breaking contact between two static modes.
     pub fn transition_allowed(&self, prev: &Mode, next: &Mode, n: usize) -> bool {

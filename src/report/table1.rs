@@ -6,7 +6,9 @@ use super::table3::{Constraints, Run, Summary};
 use crate::learn::LearnError;
 use crate::learn::tasks::{TEST_SEED_BASE, composite_task};
 use crate::plan::mcts::{MctsSettings, plan};
+use crate::plan::modes::ModeRules;
 use crate::plan::policy::PolicyValue;
+use crate::task::Task;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -62,63 +64,110 @@ pub struct Table1Run {
     pub run: Run,
 }
 
-/// The runs of one task, or why it could not be built.
-type TaskRuns = Result<Vec<Table1Run>, LearnError>;
+/// The test tasks of one length: the first `tasks` motion seeds whose task has a complete
+/// legal sequence (a composite can wander where a finger reaches no region), and how many seeds
+/// were passed over.
+pub struct TestTasks {
+    /// Segments per task.
+    pub segments: usize,
+    /// The tasks with their motion seeds, reachability solved.
+    pub tasks: Vec<(u64, Task, f64)>,
+    /// Seeds passed over: no complete legal sequence exists.
+    pub skipped: usize,
+}
 
-/// Plans every task with every guide (`guides[k].0` names it); `done` is called after each
-/// run. Returns the runs grouped by length, task, guide.
+/// Draws the test tasks of every length (in parallel over `settings.workers`).
+pub fn test_tasks(settings: &Table1Settings) -> Result<Vec<TestTasks>, LearnError> {
+    let mut out = Vec::new();
+    for &segments in &settings.segments {
+        let mut set = TestTasks {
+            segments,
+            tasks: Vec::new(),
+            skipped: 0,
+        };
+        let mut i = 0;
+        while set.tasks.len() < settings.tasks {
+            let batch: Vec<usize> = (i..i + settings.workers.max(1)).collect();
+            i += batch.len();
+            let built: Vec<Result<(u64, Task, f64, bool), LearnError>> =
+                std::thread::scope(|scope| {
+                    let handles: Vec<_> = batch
+                        .iter()
+                        .map(|&k| {
+                            scope.spawn(move || {
+                                let seed = test_seed(segments, k);
+                                let task = composite_task(&settings.scenario, segments, seed)?;
+                                let t0 = std::time::Instant::now();
+                                let ok = ModeRules::new(&task, task.reachability())
+                                    .has_complete_sequence();
+                                Ok((seed, task, t0.elapsed().as_secs_f64(), ok))
+                            })
+                        })
+                        .collect();
+                    handles
+                        .into_iter()
+                        .map(|h| h.join().expect("no task builder panics"))
+                        .collect()
+                });
+            for b in built {
+                let (seed, task, ik, ok) = b?;
+                if !ok {
+                    set.skipped += 1;
+                } else if set.tasks.len() < settings.tasks {
+                    set.tasks.push((seed, task, ik));
+                }
+            }
+            if i >= 1000 {
+                break;
+            }
+        }
+        out.push(set);
+    }
+    Ok(out)
+}
+
+/// Plans every test task with every guide (`guides[k].0` names it); `done` is called after
+/// each run. Returns the runs grouped by length, task, guide.
 pub fn run_table1(
     settings: &Table1Settings,
+    sets: &[TestTasks],
     guides: &[(&str, &dyn PolicyValue)],
     done: &(dyn Fn(&Table1Run) + Sync),
-) -> TaskRuns {
-    let jobs: Vec<(usize, usize)> = settings
-        .segments
+) -> Vec<Table1Run> {
+    let jobs: Vec<(usize, &(u64, Task, f64))> = sets
         .iter()
-        .flat_map(|&k| (0..settings.tasks).map(move |i| (k, i)))
+        .flat_map(|s| s.tasks.iter().map(move |t| (s.segments, t)))
         .collect();
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<(usize, TaskRuns)>> = Mutex::new(Vec::new());
+    let results: Mutex<Vec<(usize, Vec<Table1Run>)>> = Mutex::new(Vec::new());
     std::thread::scope(|scope| {
         for _ in 0..settings.workers.max(1) {
             scope.spawn(|| {
                 loop {
                     let j = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(segments, i)) = jobs.get(j) else {
+                    let Some(&(segments, (seed, task, ik))) = jobs.get(j) else {
                         break;
                     };
-                    let r = run_task(settings, guides, segments, i, done);
-                    let failed = r.is_err();
+                    let r = run_task(settings, guides, segments, *seed, task, *ik, done);
                     results.lock().expect("no worker panics").push((j, r));
-                    if failed {
-                        next.store(jobs.len(), Ordering::Relaxed);
-                    }
                 }
             });
         }
     });
     let mut results = results.into_inner().expect("no worker panics");
     results.sort_by_key(|(j, _)| *j);
-    let mut out = Vec::new();
-    for (_, r) in results {
-        out.extend(r?);
-    }
-    Ok(out)
+    results.into_iter().flat_map(|(_, r)| r).collect()
 }
 
 fn run_task(
     settings: &Table1Settings,
     guides: &[(&str, &dyn PolicyValue)],
     segments: usize,
-    i: usize,
+    seed: u64,
+    task: &Task,
+    ik_s: f64,
     done: &(dyn Fn(&Table1Run) + Sync),
-) -> TaskRuns {
-    let seed = test_seed(segments, i);
-    let task = composite_task(&settings.scenario, segments, seed)?;
-    // The reachability table is solved once per task, outside every search's time.
-    let t0 = std::time::Instant::now();
-    task.reachability();
-    let ik_s = t0.elapsed().as_secs_f64();
+) -> Vec<Table1Run> {
     let mcts = MctsSettings {
         budget: settings.budget,
         seed: 0,
@@ -127,7 +176,7 @@ fn run_task(
     };
     let mut out = Vec::new();
     for (name, guide) in guides {
-        let o = plan(&task, *guide, &mcts);
+        let o = plan(task, *guide, &mcts);
         let (error_cm, error_deg) = o.plan.as_ref().map_or((f64::NAN, f64::NAN), |p| {
             (p.evaluation.error_cm, p.evaluation.error_deg)
         });
@@ -151,12 +200,13 @@ fn run_task(
         done(&run);
         out.push(run);
     }
-    Ok(out)
+    out
 }
 
 /// The Markdown report: one row per length and guide, the paper's row beside it.
 pub fn markdown(
     runs: &[Table1Run],
+    sets: &[TestTasks],
     settings: &Table1Settings,
     notes: &str,
     command: &str,
@@ -170,7 +220,9 @@ pub fn markdown(
     let _ = writeln!(
         s,
         "{} random SC composite tasks per length (motion seeds {} + 1000·segments + i, never a \
-         training seed), each planned once by the untrained search (uniform prior, value 0) and \
+         training seed; a seed whose task has no complete legal sequence, because the \
+         composite wanders where the fingers reach no region for some mode, is passed over and \
+         counted in the last column), each planned once by the untrained search (uniform prior, value 0) and \
          once by the learned one, budget {}, search seed 0, one evaluation at a time, {} tasks \
          in parallel. Success: a feasible sequence (D ≤ 0.03) within the budget. Errors are the \
          plan's integrated final pose error (SPEC §3), averaged over successful runs as in the \
@@ -186,9 +238,12 @@ pub fn markdown(
     }
     let _ = writeln!(
         s,
-        "| T | guide | success | paper | evals avg / worst | paper | time avg / worst [s] | paper [s] | error avg [cm, °] | paper | error worst [cm, °] | paper | IK [s] |"
+        "| T | guide | success | paper | evals avg / worst | paper | time avg / worst [s] | paper [s] | error avg [cm, °] | paper | error worst [cm, °] | paper | IK [s] | seeds passed over |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     let mut groups: Vec<(usize, String)> = Vec::new();
     for r in runs {
         let key = (r.steps, r.model.clone());
@@ -211,10 +266,14 @@ pub fn markdown(
             "trained"
         };
         let p = paper.table1.iter().find(|p| p.t == t && p.model == kind);
+        let skipped = sets
+            .iter()
+            .find(|set| set.tasks.first().is_some_and(|x| x.1.trajectory.len() == t))
+            .map_or(0, |set| set.skipped);
         let na = || "–".to_string();
         let _ = writeln!(
             s,
-            "| {t} | {model} | {}/{} | {} | {:.2} / {} | {} | {:.2} / {:.2} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} | {ik:.2} |",
+            "| {t} | {model} | {}/{} | {} | {:.2} / {} | {} | {:.2} / {:.2} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} | {ik:.2} | {skipped} |",
             m.success,
             m.runs,
             p.map_or_else(na, |p| format!("{}/20", p.success)),
