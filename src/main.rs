@@ -782,11 +782,12 @@ fn train_model(data: &Path, out: &Path, settings: &TrainSettings, verbose: bool)
     model.save(out)?;
     let i = &model.info;
     println!(
-        "classifier: best epoch {} of {}, validation balanced accuracy {:.3} (positives weighted {:.2}); policy-value: best epoch {} of {}, validation top-1 {:.3}",
+        "classifier: best epoch {} of {}, validation balanced accuracy {:.3} (positives weighted {:.2}), gate {:.3}; policy-value: best epoch {} of {}, validation top-1 {:.3}",
         i.classifier.best_epoch,
         i.classifier.epochs,
         i.classifier.validation_accuracy,
         i.classifier.positive_weight,
+        i.gate,
         i.policy_value.best_epoch,
         i.policy_value.epochs,
         i.policy_value.validation_accuracy
@@ -841,7 +842,7 @@ fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Re
     );
     let i = &learned.model().info;
     let notes = format!(
-        "Model `{}`: trained on {} tasks of {} SC segments ({} samples, {} positive; collected with budget {}, τ = {}), classifier validation balanced accuracy {:.3}, policy top-1 {:.3}. Whole table: {:.0} s.",
+        "Model `{}`: trained on {} tasks of {} SC segments ({} samples, {} positive; collected with budget {}, τ = {}), classifier validation balanced accuracy {:.3} (gate {:.3}), policy top-1 {:.3}. Whole table: {:.0} s.",
         model.display(),
         i.data.tasks,
         i.data.settings.segments,
@@ -850,6 +851,7 @@ fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Re
         i.data.settings.budget,
         i.data.settings.temperature,
         i.classifier.validation_accuracy,
+        i.gate,
         i.policy_value.validation_accuracy,
         started.elapsed().as_secs_f64()
     );

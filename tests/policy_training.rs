@@ -15,7 +15,7 @@ fn dataset(samples: Vec<Sample>) -> Dataset {
             steps: 48,
             fingers: 2,
             regions: 5,
-            goal_horizon: 8,
+            goal_horizon: 48,
             evaluations: 0,
             feasible: 0,
             time_s: 0.0,
@@ -154,4 +154,32 @@ fn weighting_positives_by_the_class_ratio_finds_them() {
     let plain = recall(false);
     assert!(weighted > 0.7, "weighted recall {weighted}");
     assert!(plain < 0.45, "unweighted recall {plain}");
+}
+
+#[test]
+fn the_gate_reaches_its_precision_on_fresh_data() {
+    // On the imbalanced set precision 0.9 needs a threshold well above 0.5 (closed form: x ≈ 2.2
+    // for the weighted classifier's boundary at 0); on fresh samples the gate keeps most of it.
+    let data = dataset(imbalanced(4000, 3));
+    let model = train(&data, Path::new("toy"), &settings(40, true), &mut |_| {}).unwrap();
+    let gate = model.info.gate;
+    assert!(gate > 0.6 && gate < 1.0, "gate {gate}");
+    let fresh = imbalanced(20000, 4);
+    let called: Vec<&Sample> = fresh
+        .iter()
+        .filter(|s| {
+            let view = StateView {
+                modes: &s.modes,
+                goal: &s.goal,
+                legal: &s.legal,
+            };
+            model.predict(&view).unwrap().0 > gate
+        })
+        .collect();
+    let precision = called.iter().filter(|s| s.positive()).count() as f64 / called.len() as f64;
+    assert!(
+        called.len() >= 20 && precision > 0.75,
+        "{} called, precision {precision}",
+        called.len()
+    );
 }

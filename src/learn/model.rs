@@ -1,7 +1,7 @@
 //! Model files (`dexplan.model/1`: format, the training settings and data it came from, both
 //! networks' weights) and the learned [`PolicyValue`]: the classifier gates the policy-value
-//! network (a state it calls negative gets value 0 and a uniform prior), and the prior is
-//! masked to the legal actions and renormalised.
+//! network (a state it calls negative, probability at or below the model's gate, gets value 0
+//! and a uniform prior), and the prior is masked to the legal actions and renormalised.
 
 use super::LearnError;
 use super::data::CollectSettings;
@@ -74,6 +74,10 @@ pub struct ModelInfo {
     pub data: DataSummary,
     /// The classifier's fit.
     pub classifier: FitReport,
+    /// The gate: a state goes to the policy-value network when the classifier's probability is
+    /// above this, else it gets the uniform prior and value 0 (set on the validation samples,
+    /// see [`TrainSettings::gate_precision`]).
+    pub gate: f64,
     /// The policy-value network's fit.
     pub policy_value: FitReport,
     /// Goal feature statistics of the training data.
@@ -292,7 +296,7 @@ impl PolicyValue for Learned {
             legal: &legal,
         };
         let (p, prior, value) = self.predict(&state);
-        if p <= 0.5 {
+        if p <= self.model.info.gate {
             return uniform();
         }
         let prior: Vec<f64> = legal.iter().map(|&a| prior[a as usize]).collect();

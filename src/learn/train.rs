@@ -34,6 +34,11 @@ pub struct TrainSettings {
     pub patience: usize,
     /// Weight positive samples by the class ratio in the classifier loss (default true).
     pub weight_positives: bool,
+    /// Precision the classifier's gate must reach on the validation samples (default 0.9): the
+    /// gate is the lowest probability threshold that reaches it (never below 0.5). A state
+    /// wrongly called positive sends the search into a subtree that the network's value keeps
+    /// alive; one wrongly called negative only falls back to the uniform guide.
+    pub gate_precision: f64,
     /// Layer sizes.
     pub net: NetConfig,
 }
@@ -48,6 +53,7 @@ impl Default for TrainSettings {
             validation: 0.1,
             patience: 20,
             weight_positives: true,
+            gate_precision: 0.9,
             net: NetConfig::default(),
         }
     }
@@ -66,6 +72,12 @@ impl TrainSettings {
             "must be in [0, 1)",
         )?;
         at_least_one("patience", self.patience)?;
+        check(
+            "gate_precision",
+            self.gate_precision,
+            (0.0..=1.0).contains(&self.gate_precision),
+            "must be in [0, 1]",
+        )?;
         at_least_one("net.recurrent", self.net.recurrent)?;
         non_negative("net.dropout", self.net.dropout)?;
         check(
@@ -156,6 +168,8 @@ pub fn train(
         actions,
     };
     let (classifier, classifier_report) = ctx.run(NetKind::Classifier, &fit_set, &val, log)?;
+    let gate_on = if val.is_empty() { &fit_set } else { &val };
+    let gate = ctx.gate(&classifier, gate_on)?;
     let (policy_value, policy_value_report) = ctx.run(
         NetKind::PolicyValue,
         &positives(&fit_set),
@@ -177,6 +191,7 @@ pub fn train(
             validation_tasks: held,
         },
         classifier: classifier_report,
+        gate,
         policy_value: policy_value_report,
         normalization: norm,
     };
@@ -288,6 +303,35 @@ impl Fit<'_> {
             }
         }
         Ok((best, report))
+    }
+
+    /// The lowest threshold ≥ 0.5 on the classifier's probability at which the samples called
+    /// positive are positive at least `gate_precision` of the time (1.0 if none is).
+    fn gate(&self, net: &Net, rows: &[&Sample]) -> Result<f64, LearnError> {
+        let mut scored = Vec::with_capacity(rows.len());
+        for chunk in rows.chunks(1024) {
+            let z: Vec<f32> = net
+                .forward(&self.batch(chunk)?, None)?
+                .head
+                .flatten_all()?
+                .to_vec1()?;
+            for (s, z) in chunk.iter().zip(z) {
+                scored.push((1.0 / (1.0 + (-(z as f64)).exp()), s.positive()));
+            }
+        }
+        // Highest probability first: every prefix is "called positive" at its last threshold.
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let (mut hits, mut gate) = (0usize, 1.0);
+        for (k, &(p, positive)) in scored.iter().enumerate() {
+            hits += positive as usize;
+            if p < 0.5 {
+                break;
+            }
+            if hits as f64 >= self.settings.gate_precision * (k + 1) as f64 {
+                gate = p;
+            }
+        }
+        Ok(gate)
     }
 
     fn batch(&self, rows: &[&Sample]) -> Result<Batch, LearnError> {

@@ -32,7 +32,9 @@ pub struct MctsSettings {
     pub seed: u64,
     /// Evaluations run in parallel per round (default 1).
     pub threads: usize,
-    /// Steps h between the two poses of the intermediate goal λ_n (default 8 = one mode).
+    /// Steps h between the two poses of the intermediate goal λ_n (default 48: one segment of
+    /// the default timing, so a contact chosen in a static phase sees the motion it leads into;
+    /// with one mode, 8, the goal of every static mode but the last says "no motion").
     pub goal_horizon: usize,
     /// Visits added along a selected path until its value is backed up (default 1).
     pub virtual_loss: f64,
@@ -47,7 +49,7 @@ impl Default for MctsSettings {
             budget: 50,
             seed: 0,
             threads: 1,
-            goal_horizon: 8,
+            goal_horizon: 48,
             virtual_loss: 1.0,
             rollout_node_limit: 10_000,
         }

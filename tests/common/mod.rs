@@ -50,7 +50,7 @@ pub fn fresh_model(regions: usize, seed: u64) -> dexplan::learn::Model {
         info: ModelInfo {
             fingers: 2,
             regions,
-            goal_horizon: 8,
+            goal_horizon: 48,
             data: DataSummary {
                 file: "none".into(),
                 settings: CollectSettings::default(),
@@ -60,6 +60,7 @@ pub fn fresh_model(regions: usize, seed: u64) -> dexplan::learn::Model {
                 validation_tasks: 0,
             },
             classifier: FitReport::default(),
+            gate: 0.5,
             policy_value: FitReport::default(),
             normalization: Normalization {
                 mean: vec![0.0; 12],
