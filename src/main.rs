@@ -186,7 +186,10 @@ enum Command {
         /// Adam step size.
         #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
         learning_rate: f64,
-        /// Print every epoch (default: only the improving ones and the last).
+        /// Precision the classifier's gate must reach on the validation samples.
+        #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
+        gate_precision: f64,
+        /// Print every epoch (default: only the improving ones and the first).
         #[arg(long)]
         verbose: bool,
     },
@@ -699,6 +702,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             patience,
             batch,
             learning_rate,
+            gate_precision,
             verbose,
         } => {
             let settings = TrainSettings {
@@ -707,6 +711,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 patience,
                 batch,
                 learning_rate,
+                gate_precision,
                 ..TrainSettings::default()
             };
             train_model(&data, &out, &settings, verbose)?;
