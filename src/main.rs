@@ -161,13 +161,16 @@ enum Command {
         /// Start afresh instead of resuming.
         #[arg(long)]
         fresh: bool,
+        /// Guide the searches with this model (a second self-play round).
+        #[arg(long)]
+        model: Option<PathBuf>,
     },
     /// Trains the value classifier and the policy-value network on a dataset and writes the
     /// model file, printing each epoch's losses and accuracy.
     Train {
-        /// Dataset file from `collect`.
-        #[arg(long, default_value = "data/sc96.jsonl")]
-        data: PathBuf,
+        /// Dataset files from `collect` (repeat or comma-separate for several).
+        #[arg(long, default_value = "data/sc96.jsonl", value_delimiter = ',', num_args = 1..)]
+        data: Vec<PathBuf>,
         /// Model file to write.
         #[arg(long, default_value = "assets/models/sc96.json")]
         out: PathBuf,
@@ -683,6 +686,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             workers,
             scenario,
             fresh,
+            model,
         } => {
             let settings = CollectSettings {
                 scenario,
@@ -691,6 +695,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 budget,
                 seed,
                 temperature,
+                model,
             };
             collect_data(&settings, &out, workers, fresh)?;
         }
@@ -767,10 +772,18 @@ fn collect_data(settings: &CollectSettings, out: &Path, workers: usize, fresh: b
 }
 
 /// `dexplan train`: trains, prints the epochs, writes the model.
-fn train_model(data: &Path, out: &Path, settings: &TrainSettings, verbose: bool) -> Result<()> {
+fn train_model(
+    data: &[PathBuf],
+    out: &Path,
+    settings: &TrainSettings,
+    verbose: bool,
+) -> Result<()> {
     let started = std::time::Instant::now();
-    let dataset = learn::Dataset::load(data)?;
-    let model = learn::train(&dataset, data, settings, &mut |e| {
+    let datasets = data
+        .iter()
+        .map(|p| Ok((p.clone(), learn::Dataset::load(p)?)))
+        .collect::<Result<Vec<_>>>()?;
+    let model = learn::train(&datasets, settings, &mut |e| {
         if verbose || e.best || e.epoch == 1 {
             println!(
                 "{:?} epoch {:>3}: train loss {:.4}, validation loss {:.4}, accuracy {:.3} ({:.1} s){}",
@@ -846,15 +859,17 @@ fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Re
         out.display()
     );
     let i = &learned.model().info;
+    let collected = i.data.settings.first().cloned().unwrap_or_default();
     let notes = format!(
-        "Model `{}`: trained on {} tasks of {} SC segments ({} samples, {} positive; collected with budget {}, τ = {}), classifier validation balanced accuracy {:.3} (gate {:.3}), policy top-1 {:.3}. Whole table: {:.0} s.",
+        "Model `{}`: trained on {} task searches of {} SC segments from {} ({} samples, {} positive; collected with budget {}, τ = {}), classifier validation balanced accuracy {:.3} (gate {:.3}), policy top-1 {:.3}. Whole table: {:.0} s.",
         model.display(),
         i.data.tasks,
-        i.data.settings.segments,
+        collected.segments,
+        i.data.files.join(" + "),
         i.data.samples,
         i.data.positives,
-        i.data.settings.budget,
-        i.data.settings.temperature,
+        collected.budget,
+        collected.temperature,
         i.classifier.validation_accuracy,
         i.gate,
         i.policy_value.validation_accuracy,

@@ -15,6 +15,7 @@ fn settings(tasks: usize) -> CollectSettings {
         budget: 6,
         seed: 7,
         temperature: 0.1,
+        model: None,
     }
 }
 

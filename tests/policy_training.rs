@@ -5,7 +5,7 @@ use dexplan::learn::net::{NetConfig, StateView};
 use dexplan::learn::{CollectSettings, Dataset, Sample, TaskRecord, TrainSettings, train};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::path::Path;
+use std::path::PathBuf;
 
 fn dataset(samples: Vec<Sample>) -> Dataset {
     Dataset {
@@ -63,9 +63,11 @@ fn the_policy_value_network_overfits_a_tiny_set() {
         .collect();
     let data = dataset(samples.clone());
     let mut last = f64::INFINITY;
-    let model = train(&data, Path::new("toy"), &settings(400, true), &mut |e| {
-        last = e.train_loss
-    })
+    let model = train(
+        &[(PathBuf::from("toy"), data)],
+        &settings(400, true),
+        &mut |e| last = e.train_loss,
+    )
     .unwrap();
     // Cross-entropy of a one-hot target plus the squared value error: below 0.02 means every
     // target action gets more than 98 % of the prior.
@@ -121,8 +123,7 @@ fn imbalanced(n: usize, seed: u64) -> Vec<Sample> {
 fn recall(weight_positives: bool) -> f64 {
     let data = dataset(imbalanced(2000, 1));
     let model = train(
-        &data,
-        Path::new("toy"),
+        &[(PathBuf::from("toy"), data)],
         &settings(40, weight_positives),
         &mut |_| {},
     )
@@ -161,7 +162,12 @@ fn the_gate_reaches_its_precision_on_fresh_data() {
     // On the imbalanced set precision 0.9 needs a threshold well above 0.5 (closed form: x ≈ 2.2
     // for the weighted classifier's boundary at 0); on fresh samples the gate keeps most of it.
     let data = dataset(imbalanced(4000, 3));
-    let model = train(&data, Path::new("toy"), &settings(40, true), &mut |_| {}).unwrap();
+    let model = train(
+        &[(PathBuf::from("toy"), data)],
+        &settings(40, true),
+        &mut |_| {},
+    )
+    .unwrap();
     let gate = model.info.gate;
     assert!(gate > 0.6 && gate < 1.0, "gate {gate}");
     let fresh = imbalanced(20000, 4);

@@ -1,5 +1,5 @@
-//! Self-play data collection (paper III-A-5, SPEC §5): PVMCTS in training mode on random SC
-//! composites, every expanded node of each tree one sample, written as a versioned JSON-lines
+//! Self-play data collection (paper III-A-5, SPEC §5): PVMCTS in training mode (guided by the
+//! untrained guide, or by a model in a later round) on random SC composites, every expanded node of each tree one sample, written as a versioned JSON-lines
 //! file that a collection cut short resumes.
 //!
 //! A sample is the state (modes chosen so far), its goal λ_n, its legal actions, the policy
@@ -9,10 +9,11 @@
 
 use super::LearnError;
 use super::features::{ActionSpace, GOAL_FEATURES, goal_features};
+use super::model::{Learned, Model};
 use super::tasks::{TEST_SEED_BASE, composite_task};
 use crate::plan::mcts::{Exploration, MctsSettings, Search};
 use crate::plan::modes::Mode;
-use crate::plan::policy::{Uniform, intermediate_goal};
+use crate::plan::policy::{PolicyValue, Uniform, intermediate_goal};
 use crate::settings::{Invalid, at_least_one, positive};
 use crate::task::Task;
 use serde::{Deserialize, Serialize};
@@ -41,6 +42,9 @@ pub struct CollectSettings {
     pub seed: u64,
     /// Temperature τ of the softmax(U/τ) selection (the authors' 0.1).
     pub temperature: f64,
+    /// The model guiding the searches (a later self-play round); none: the untrained guide.
+    #[serde(default)]
+    pub model: Option<PathBuf>,
 }
 
 impl Default for CollectSettings {
@@ -52,6 +56,7 @@ impl Default for CollectSettings {
             budget: 200,
             seed: 0,
             temperature: 0.1,
+            model: None,
         }
     }
 }
@@ -152,11 +157,12 @@ impl Dataset {
         })
     }
 
-    /// Every sample with the index of its task.
-    pub fn samples(&self) -> impl Iterator<Item = (usize, &Sample)> + Clone {
+    /// Every sample with the motion seed of its task.
+    pub fn samples(&self) -> impl Iterator<Item = (u64, &Sample)> + Clone {
+        let seed = self.settings.seed;
         self.tasks
             .iter()
-            .flat_map(|t| t.samples.iter().map(move |s| (t.index, s)))
+            .flat_map(move |t| t.samples.iter().map(move |s| (seed + t.index as u64, s)))
     }
 }
 
@@ -275,8 +281,12 @@ fn samples_of(task: &Task, search: &Search, space: &ActionSpace) -> Vec<Sample> 
         .collect()
 }
 
-/// Runs the training-mode search on task `index` and returns its samples.
-pub fn collect_task(settings: &CollectSettings, index: usize) -> Result<TaskRecord, LearnError> {
+/// Runs the training-mode search on task `index` guided by `guide` and returns its samples.
+pub fn collect_task(
+    settings: &CollectSettings,
+    index: usize,
+    guide: &dyn PolicyValue,
+) -> Result<TaskRecord, LearnError> {
     let seed = settings.seed + index as u64;
     let task = composite_task(&settings.scenario, settings.segments, seed)?;
     let space = ActionSpace::new(task.fingers.len(), task.regions.len());
@@ -287,7 +297,7 @@ pub fn collect_task(settings: &CollectSettings, index: usize) -> Result<TaskReco
         ..task.planner.mcts.clone()
     };
     let t0 = Instant::now();
-    let mut search = Search::new(&task, &Uniform, mcts).with_exploration(Exploration::Softmax {
+    let mut search = Search::new(&task, guide, mcts).with_exploration(Exploration::Softmax {
         temperature: settings.temperature,
     });
     while search.next_feasible().is_some() {}
@@ -364,6 +374,19 @@ pub fn collect(
         writeln!(f, "{line}").map_err(|e| LearnError::io(out, e))?;
         f
     };
+    let learned = match &settings.model {
+        Some(path) => {
+            let model = Model::load(path)?;
+            let probe = composite_task(&settings.scenario, settings.segments, settings.seed)?;
+            model.check_task(&probe, path)?;
+            Some(Learned::new(model, "trained")?)
+        }
+        None => None,
+    };
+    let guide: &dyn PolicyValue = match &learned {
+        Some(l) => l,
+        None => &Uniform,
+    };
     let todo: Vec<usize> = (0..settings.tasks).filter(|i| !have.contains(i)).collect();
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
@@ -377,7 +400,7 @@ pub fn collect(
                 while !stop.load(Ordering::Relaxed) {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&index) = todo.get(k) else { break };
-                    if send.send(collect_task(settings, index)).is_err() {
+                    if send.send(collect_task(settings, index, guide)).is_err() {
                         break;
                     }
                 }

@@ -22,10 +22,10 @@ pub const MODEL_FORMAT: &str = "dexplan.model/1";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataSummary {
-    /// The dataset file, as given to `dexplan train`.
-    pub file: String,
-    /// How it was collected.
-    pub settings: CollectSettings,
+    /// The dataset files, as given to `dexplan train`.
+    pub files: Vec<String>,
+    /// How each was collected.
+    pub settings: Vec<CollectSettings>,
     /// Tasks in it.
     pub tasks: usize,
     /// Samples in it.

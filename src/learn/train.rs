@@ -14,7 +14,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::PathBuf;
 
 /// Training settings (stored in the model file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -115,47 +115,52 @@ struct Score {
     accuracy: f64,
 }
 
-/// Trains both networks on `data` (read from `file`).
+/// Trains both networks on the datasets (each with the file it was read from).
 pub fn train(
-    data: &Dataset,
-    file: &Path,
+    data: &[(PathBuf, Dataset)],
     settings: &TrainSettings,
     log: &mut dyn FnMut(&EpochLog),
 ) -> Result<Model, LearnError> {
     settings
         .validate()
         .map_err(|(field, reason)| LearnError::Settings { field, reason })?;
-    let first = data.tasks.first().ok_or_else(|| LearnError::Data {
-        file: file.to_path_buf(),
-        line: 2,
-        reason: "no tasks collected yet".into(),
-    })?;
+    let tasks = || {
+        data.iter()
+            .flat_map(|(f, d)| d.tasks.iter().map(move |t| (f, t)))
+    };
+    let Some((_, first)) = tasks().next() else {
+        return Err(LearnError::Settings {
+            field: "data".into(),
+            reason: "no tasks collected yet".into(),
+        });
+    };
     let (fingers, regions, horizon) = (first.fingers, first.regions, first.goal_horizon);
-    if let Some(t) = data
-        .tasks
-        .iter()
-        .find(|t| (t.fingers, t.regions, t.goal_horizon) != (fingers, regions, horizon))
+    if let Some((file, t)) =
+        tasks().find(|(_, t)| (t.fingers, t.regions, t.goal_horizon) != (fingers, regions, horizon))
     {
         return Err(LearnError::Data {
-            file: file.to_path_buf(),
+            file: file.clone(),
             line: 0,
             reason: format!(
-                "task {} has another hand, regions or goal horizon than task {}",
-                t.index, first.index
+                "task {} has another hand, regions or goal horizon than the first task",
+                t.index
             ),
         });
     }
     let actions = ActionSpace::new(fingers, regions).len();
-    // Split by task: the samples of one tree are alike.
+    // Split by motion: the samples of one tree are alike, and two files may hold the same task.
+    let samples = || data.iter().flat_map(|(_, d)| d.samples());
+    let mut order: Vec<u64> = samples().map(|(motion, _)| motion).collect();
+    order.sort_unstable();
+    order.dedup();
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-    let mut order: Vec<usize> = data.tasks.iter().map(|t| t.index).collect();
     order.shuffle(&mut rng);
     let held = ((order.len() as f64) * settings.validation).round() as usize;
     let held = held.min(order.len().saturating_sub(1));
-    let val_tasks: std::collections::HashSet<usize> = order[..held].iter().copied().collect();
+    let val_tasks: std::collections::HashSet<u64> = order[..held].iter().copied().collect();
     let (mut val, mut fit_set) = (Vec::new(), Vec::new());
-    for (task, sample) in data.samples() {
-        if val_tasks.contains(&task) {
+    for (motion, sample) in samples() {
+        if val_tasks.contains(&motion) {
             val.push(sample);
         } else {
             fit_set.push(sample);
@@ -176,18 +181,17 @@ pub fn train(
         &positives(&val),
         log,
     )?;
-    let samples = data.samples().count();
     let info = ModelInfo {
         fingers,
         regions,
         goal_horizon: horizon,
         training: settings.clone(),
         data: DataSummary {
-            file: file.display().to_string(),
-            settings: data.settings.clone(),
-            tasks: data.tasks.len(),
-            samples,
-            positives: data.samples().filter(|(_, s)| s.positive()).count(),
+            files: data.iter().map(|(f, _)| f.display().to_string()).collect(),
+            settings: data.iter().map(|(_, d)| d.settings.clone()).collect(),
+            tasks: tasks().count(),
+            samples: samples().count(),
+            positives: samples().filter(|(_, s)| s.positive()).count(),
             validation_tasks: held,
         },
         classifier: classifier_report,

@@ -52,8 +52,8 @@ pub fn fresh_model(regions: usize, seed: u64) -> dexplan::learn::Model {
             regions,
             goal_horizon: 48,
             data: DataSummary {
-                file: "none".into(),
-                settings: CollectSettings::default(),
+                files: vec![],
+                settings: vec![CollectSettings::default()],
                 tasks: 0,
                 samples: 0,
                 positives: 0,
