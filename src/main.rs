@@ -660,21 +660,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 suite.display(),
                 out.display()
             );
-            let md = table3::markdown(&runs, seeds, &command);
-            std::fs::write(&out, &md)
-                .with_context(|| format!("{}: cannot write", out.display()))?;
-            let raw = out.with_extension("jsonl");
-            let lines: Vec<String> = runs
-                .iter()
-                .map(serde_json::to_string)
-                .collect::<Result<_, _>>()?;
-            std::fs::write(&raw, lines.join("\n") + "\n")
-                .with_context(|| format!("{}: cannot write", raw.display()))?;
-            println!(
-                "report written to {} (runs in {})",
-                out.display(),
-                raw.display()
-            );
+            write_report(&out, &table3::markdown(&runs, seeds, &command), &runs)?;
         }
         Command::Collect {
             out,
@@ -875,11 +861,13 @@ fn run_table1(settings: &table1::Table1Settings, model: &Path, out: &Path) -> Re
         i.policy_value.validation_accuracy,
         started.elapsed().as_secs_f64()
     );
-    std::fs::write(
-        out,
-        table1::markdown(&runs, &sets, settings, &notes, &command),
-    )
-    .with_context(|| format!("{}: cannot write", out.display()))?;
+    let md = table1::markdown(&runs, &sets, settings, &notes, &command);
+    write_report(out, &md, &runs)
+}
+
+/// Writes a Markdown report and its runs as JSON lines beside it (same name, `.jsonl`).
+fn write_report<T: serde::Serialize>(out: &Path, markdown: &str, runs: &[T]) -> Result<()> {
+    std::fs::write(out, markdown).with_context(|| format!("{}: cannot write", out.display()))?;
     let raw = out.with_extension("jsonl");
     let lines: Vec<String> = runs
         .iter()
