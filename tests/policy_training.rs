@@ -119,30 +119,34 @@ fn imbalanced(n: usize, seed: u64) -> Vec<Sample> {
         .collect()
 }
 
-/// Share of fresh positives the trained classifier calls positive.
-fn recall(weight_positives: bool) -> f64 {
-    let data = dataset(imbalanced(2000, 1));
-    let model = train(
-        &[(PathBuf::from("toy"), data)],
-        &settings(40, weight_positives),
+/// Both networks trained on one toy dataset.
+fn fit(samples: Vec<Sample>, settings: &TrainSettings) -> dexplan::learn::Model {
+    train(
+        &[(PathBuf::from("toy"), dataset(samples))],
+        settings,
         &mut |_| {},
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// The classifier's probability that a sample is positive.
+fn probability(model: &dexplan::learn::Model, s: &Sample) -> f64 {
+    let view = StateView {
+        modes: &s.modes,
+        goal: &s.goal,
+        legal: &s.legal,
+    };
+    model.predict(&view).unwrap().0
+}
+
+/// Share of fresh positives the trained classifier calls positive.
+fn recall(weight_positives: bool) -> f64 {
+    let model = fit(imbalanced(2000, 1), &settings(40, weight_positives));
     let test: Vec<Sample> = imbalanced(4000, 2)
         .into_iter()
         .filter(|s| s.positive())
         .collect();
-    let called = test
-        .iter()
-        .filter(|s| {
-            let view = StateView {
-                modes: &s.modes,
-                goal: &s.goal,
-                legal: &s.legal,
-            };
-            model.predict(&view).unwrap().0 > 0.5
-        })
-        .count();
+    let called = test.iter().filter(|s| probability(&model, s) > 0.5).count();
     called as f64 / test.len() as f64
 }
 
@@ -161,26 +165,13 @@ fn weighting_positives_by_the_class_ratio_finds_them() {
 fn the_gate_reaches_its_precision_on_fresh_data() {
     // On the imbalanced set precision 0.9 needs a threshold well above 0.5 (closed form: x ≈ 2.2
     // for the weighted classifier's boundary at 0); on fresh samples the gate keeps most of it.
-    let data = dataset(imbalanced(4000, 3));
-    let model = train(
-        &[(PathBuf::from("toy"), data)],
-        &settings(40, true),
-        &mut |_| {},
-    )
-    .unwrap();
+    let model = fit(imbalanced(4000, 3), &settings(40, true));
     let gate = model.info.gate;
     assert!(gate > 0.6 && gate < 1.0, "gate {gate}");
     let fresh = imbalanced(20000, 4);
     let called: Vec<&Sample> = fresh
         .iter()
-        .filter(|s| {
-            let view = StateView {
-                modes: &s.modes,
-                goal: &s.goal,
-                legal: &s.legal,
-            };
-            model.predict(&view).unwrap().0 > gate
-        })
+        .filter(|s| probability(&model, s) > gate)
         .collect();
     let precision = called.iter().filter(|s| s.positive()).count() as f64 / called.len() as f64;
     assert!(
