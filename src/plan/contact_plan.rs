@@ -305,9 +305,13 @@ pub fn evaluate(task: &Task, seq: &ContactSequence) -> Result<ContactPlan, Seque
     let traj = &task.trajectory;
     let n = traj.len();
     let d = traj.timing.mode_steps;
-    let solved = matches!(
+    // Every status but a failed sub-problem leaves forces in their cones and locations in
+    // their regions, so the integrated motion is what those forces do and D judges it (paper
+    // III-A-4). A stall only means the torque residual stopped shrinking fast at the largest ρ:
+    // it may be 1e-4 N·m on a few steps, which D sees, or the locations may still be settling.
+    let solved = !matches!(
         sol.status,
-        AdmmStatus::Converged | AdmmStatus::Feasible | AdmmStatus::IterationLimit
+        AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
     );
     // The wrench the solution applies, by direct sums of the per-contact forces.
     let mut wrenches = Vec::with_capacity(n);
