@@ -382,10 +382,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     e.force_residual
                 );
                 println!(
-                    "  final pose error {:.3} cm, {:.3} deg, D = {:.5} -> reward {:.4}, {} | {:.1} ms (ADMM {:.1} ms)",
+                    "  final pose error {:.3} cm, {:.3} deg, D = {:.5} (largest on the way {:.5}) -> reward {:.4}, {} | {:.1} ms (ADMM {:.1} ms)",
                     e.error_cm,
                     e.error_deg,
                     e.distance,
+                    e.path_distance,
                     e.reward,
                     if e.feasible { "feasible" } else { "infeasible" },
                     e.wall_time_s * 1e3,

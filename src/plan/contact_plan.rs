@@ -124,9 +124,14 @@ pub struct PlanEvaluation {
     pub error_deg: f64,
     /// D = ‖Δp‖ + β‖Δθ‖ [m].
     pub distance: f64,
+    /// The largest D between the integrated and the desired pose over all steps [m] (0 in
+    /// plan files written before it was recorded).
+    #[serde(default)]
+    pub path_distance: f64,
     /// Reward in [0, 1].
     pub reward: f64,
-    /// The optimiser finished and D ≤ D_th.
+    /// The optimiser left a solution, D ≤ D_th, and the integrated motion stayed within D_th
+    /// of the desired one at every step.
     pub feasible: bool,
     /// How the ADMM ended.
     pub admm_status: AdmmStatus,
@@ -295,7 +300,9 @@ impl ContactPlan {
 
 /// Solves the contact optimisation for `seq`, integrates the object under the solved forces
 /// and scores the result (SPEC §2, §3). A sequence that does not fit the task is an error; a
-/// sequence that fits but cannot work is a plan with `feasible = false` and reward 0.
+/// sequence that fits but cannot work is a plan with `feasible = false` and reward 0. Feasible:
+/// a solution exists, the final D ≤ D_th (paper III-A-4), and the integrated motion stays within
+/// D_th of the desired one at every step.
 pub fn evaluate(task: &Task, seq: &ContactSequence) -> Result<ContactPlan, SequenceError> {
     seq.check(task)?;
     let started = Instant::now();
@@ -371,9 +378,18 @@ pub fn evaluate(task: &Task, seq: &ContactSequence) -> Result<ContactPlan, Seque
         traj.timing.dt,
     );
     let last = poses[n - 1];
-    let err = PoseError::between(&last, &traj.final_pose(), settings.score.beta);
-    let r = if solved {
-        reward(err.distance, settings.score.threshold)
+    let beta = settings.score.beta;
+    let err = PoseError::between(&last, &traj.final_pose(), beta);
+    // The largest D along the way: a solution whose torque residual stays large can still
+    // end near the goal by chance (a stalled one spun the cube and ended 16° off).
+    let path_distance = poses
+        .iter()
+        .zip(&traj.steps)
+        .map(|(p, s)| PoseError::between(p, &s.pose, beta).distance)
+        .fold(0.0, f64::max);
+    let threshold = settings.score.threshold;
+    let r = if solved && path_distance <= threshold {
+        reward(err.distance, threshold)
     } else {
         0.0
     };
@@ -411,6 +427,7 @@ pub fn evaluate(task: &Task, seq: &ContactSequence) -> Result<ContactPlan, Seque
             error_cm: err.cm(),
             error_deg: err.deg(),
             distance: err.distance,
+            path_distance,
             reward: r,
             feasible: solved && r > 0.0,
             admm_status: sol.status,

@@ -1,0 +1,47 @@
+//! A stalled ADMM still leaves a solution (forces in their cones, locations in their regions)
+//! whose integrated motion D judges, as an iteration limit does; a more patient ADMM on the same
+//! sequence, a second method, agrees that the sequence works.
+
+mod common;
+
+use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
+use dexplan::plan::admm::AdmmStatus;
+use dexplan::plan::contact_plan::evaluate;
+use dexplan::plan::evaluate::reward;
+use dexplan::plan::sequence::ContactSequence;
+
+/// Slide with curvature, two segments (T = 96), motion seed 1 002 014: the sequence below was
+/// the best one of an exhaustive search when stalls counted as failures.
+const SEQUENCE: &str = "3,2 0,2 1,2 1,2 1,2 1,2 1,2 1,0 1,2 1,2 1,2 1,2";
+
+#[test]
+fn a_stalled_solution_is_judged_by_its_pose_error() {
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_014).unwrap();
+    let seq = ContactSequence::parse(SEQUENCE, 2).unwrap();
+    let threshold = task.planner.score.threshold;
+
+    // Default settings: at the largest ρ the torque residual shrinks by less than the required
+    // factor three times in a row (about 1e-4 N·m), and the ADMM stops.
+    let quick = evaluate(&task, &seq).unwrap().evaluation;
+    assert_eq!(quick.admm_status, AdmmStatus::Stalled);
+    assert!(quick.torque_residual > task.planner.admm.torque_tolerance);
+    assert!(quick.distance < threshold / 10.0, "D = {}", quick.distance);
+    assert!(quick.feasible);
+    assert_eq!(quick.reward, reward(quick.distance, threshold));
+
+    // Patient: the locations settle and the torque is balanced to the tolerance.
+    task.planner.admm.stall_iterations = task.planner.admm.max_iterations;
+    let patient = evaluate(&task, &seq).unwrap().evaluation;
+    assert!(
+        matches!(
+            patient.admm_status,
+            AdmmStatus::Converged | AdmmStatus::Feasible
+        ),
+        "{:?}",
+        patient.admm_status
+    );
+    assert!(patient.torque_residual <= task.planner.admm.torque_tolerance);
+    assert!(patient.feasible);
+    // The two solutions end within 1 mm (D) of each other.
+    assert!((patient.distance - quick.distance).abs() < 1e-3);
+}
