@@ -1,6 +1,7 @@
 //! A stalled ADMM still leaves a solution (forces in their cones, locations in their regions)
-//! whose integrated motion D judges, as an iteration limit does; a more patient ADMM on the same
-//! sequence, a second method, agrees that the sequence works.
+//! whose integrated motion judges it, as after an iteration limit: a more patient ADMM on the
+//! same sequence, a second method, agrees that the sequence works; and a stalled solution far
+//! off balance that ends near the goal by chance is refused, because its path is not.
 
 mod common;
 
@@ -26,6 +27,8 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
     assert_eq!(quick.admm_status, AdmmStatus::Stalled);
     assert!(quick.torque_residual > task.planner.admm.torque_tolerance);
     assert!(quick.distance < threshold / 10.0, "D = {}", quick.distance);
+    assert!(quick.path_distance >= quick.distance);
+    assert!(quick.path_distance < threshold / 10.0);
     assert!(quick.feasible);
     assert_eq!(quick.reward, reward(quick.distance, threshold));
 
@@ -44,4 +47,21 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
     assert!(patient.feasible);
     // The two solutions end within 1 mm (D) of each other.
     assert!((patient.distance - quick.distance).abs() < 1e-3);
+}
+
+#[test]
+fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
+    // Three segments (T = 144), motion seed 1 003 011: this sequence stalls with a torque
+    // residual of about 0.4 N·m, spins the cube, and ends 16° from the goal (D < D_th).
+    let task = composite_task(&common::repo(BASE_SCENARIO), 3, 1_003_011).unwrap();
+    let text = "3,5 0,5 1,5 1,5 1,5 1,5 1,5 0,5 4,5 4,5 4,5 4,5 4,5 4,0 4,5 4,5 4,5 4,5";
+    let seq = ContactSequence::parse(text, 2).unwrap();
+    let threshold = task.planner.score.threshold;
+    let e = evaluate(&task, &seq).unwrap().evaluation;
+    assert_eq!(e.admm_status, AdmmStatus::Stalled);
+    assert!(e.torque_residual > 0.1, "{}", e.torque_residual);
+    assert!(e.distance < threshold, "D = {}", e.distance);
+    assert!(e.path_distance > 5.0 * threshold, "{}", e.path_distance);
+    assert!(!e.feasible);
+    assert_eq!(e.reward, 0.0);
 }
