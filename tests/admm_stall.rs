@@ -53,7 +53,7 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
 fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
     // Three segments (T = 144), motion seed 1 003 011: this sequence stalls with a torque
     // residual of about 0.4 N·m, spins the cube, and ends 16° from the goal (D < D_th).
-    let task = composite_task(&common::repo(BASE_SCENARIO), 3, 1_003_011).unwrap();
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), 3, 1_003_011).unwrap();
     let text = "3,5 0,5 1,5 1,5 1,5 1,5 1,5 0,5 4,5 4,5 4,5 4,5 4,5 4,0 4,5 4,5 4,5 4,5";
     let seq = ContactSequence::parse(text, 2).unwrap();
     let threshold = task.planner.score.threshold;
@@ -64,4 +64,14 @@ fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
     assert!(e.path_distance > 5.0 * threshold, "{}", e.path_distance);
     assert!(!e.feasible);
     assert_eq!(e.reward, 0.0);
+
+    // Second method: the patient ADMM on the same sequence does not end near the goal at all.
+    task.planner.admm.stall_iterations = task.planner.admm.max_iterations;
+    let patient = evaluate(&task, &seq).unwrap().evaluation;
+    assert!(
+        patient.distance > 5.0 * threshold,
+        "D = {}",
+        patient.distance
+    );
+    assert!(!patient.feasible);
 }
