@@ -1,7 +1,9 @@
 //! A stalled ADMM still leaves a solution (forces in their cones, locations in their regions)
 //! whose integrated motion judges it, as after an iteration limit: a more patient ADMM on the
 //! same sequence, a second method, agrees that the sequence works; and a stalled solution far
-//! off balance that ends near the goal by chance is refused, because its path is not.
+//! off balance that ends near the goal by chance is refused, because its path is not. The
+//! stall test itself must not give up early: the default waits long enough for sequences that
+//! settle slowly.
 
 mod common;
 
@@ -15,14 +17,18 @@ use dexplan::plan::sequence::ContactSequence;
 /// the best one of an exhaustive search when stalls counted as failures.
 const SEQUENCE: &str = "3,2 0,2 1,2 1,2 1,2 1,2 1,2 1,0 1,2 1,2 1,2 1,2";
 
+/// Stall iterations of an impatient ADMM (dexplan's default before it was measured too few).
+const IMPATIENT: usize = 3;
+
 #[test]
 fn a_stalled_solution_is_judged_by_its_pose_error() {
     let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_014).unwrap();
     let seq = ContactSequence::parse(SEQUENCE, 2).unwrap();
     let threshold = task.planner.score.threshold;
 
-    // Default settings: at the largest ρ the torque residual shrinks by less than the required
-    // factor three times in a row (about 1e-4 N·m), and the ADMM stops.
+    // An impatient ADMM: at the largest ρ the torque residual shrinks by less than the required
+    // factor three times in a row (about 1e-4 N·m), and it stops.
+    task.planner.admm.stall_iterations = IMPATIENT;
     let quick = evaluate(&task, &seq).unwrap().evaluation;
     assert_eq!(quick.admm_status, AdmmStatus::Stalled);
     assert!(quick.torque_residual > task.planner.admm.torque_tolerance);
@@ -54,6 +60,7 @@ fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
     // Three segments (T = 144), motion seed 1 003 011: this sequence stalls with a torque
     // residual of about 0.4 N·m, spins the cube, and ends 16° from the goal (D < D_th).
     let mut task = composite_task(&common::repo(BASE_SCENARIO), 3, 1_003_011).unwrap();
+    task.planner.admm.stall_iterations = IMPATIENT;
     let text = "3,5 0,5 1,5 1,5 1,5 1,5 1,5 0,5 4,5 4,5 4,5 4,5 4,5 4,0 4,5 4,5 4,5 4,5";
     let seq = ContactSequence::parse(text, 2).unwrap();
     let threshold = task.planner.score.threshold;
@@ -74,4 +81,40 @@ fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
         patient.distance
     );
     assert!(!patient.feasible);
+}
+
+#[test]
+fn the_default_stall_test_waits_for_a_slowly_settling_sequence() {
+    // Four segments (T = 192), motion seed 1 004 009: the second sequence the learned search
+    // tried. Given up after 6 iterations it is off balance by about 8e-3 N·m and the cube
+    // spins; with the default patience it balances within tolerance and tracks the motion.
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), 4, 1_004_009).unwrap();
+    let text = "1,2 1,2 1,2 1,2 1,2 1,2 1,2 0,2 1,2 1,2 1,2 1,2 \
+                1,2 1,2 1,2 1,2 1,2 1,2 1,2 1,0 1,3 1,3 1,3 1,3";
+    let seq = ContactSequence::parse(text, 2).unwrap();
+    let threshold = task.planner.score.threshold;
+    let tolerance = task.planner.admm.torque_tolerance;
+    let default = evaluate(&task, &seq).unwrap().evaluation;
+    assert!(
+        matches!(
+            default.admm_status,
+            AdmmStatus::Converged | AdmmStatus::Feasible
+        ),
+        "{:?}",
+        default.admm_status
+    );
+    assert!(default.torque_residual <= tolerance);
+    assert!(default.feasible);
+    assert!(
+        default.path_distance < threshold / 5.0,
+        "{}",
+        default.path_distance
+    );
+
+    task.planner.admm.stall_iterations = IMPATIENT;
+    let impatient = evaluate(&task, &seq).unwrap().evaluation;
+    assert_eq!(impatient.admm_status, AdmmStatus::Stalled);
+    assert!(impatient.torque_residual > 1e3 * tolerance);
+    assert!(!impatient.feasible);
+    assert!(impatient.path_distance > 5.0 * threshold);
 }
