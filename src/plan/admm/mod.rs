@@ -51,8 +51,8 @@ pub struct AdmmSettings {
     /// 3, sequences the ADMM balances in 12–16 iterations were given up after 6, among them
     /// the second one the learned search tried on a T = 192 test task it then failed; on Table
     /// I's T = 96–288 tasks with the same model, 10 instead of 3 took the trained search from
-    /// 19/20 to 20/20 at T = 144 and 192, and 50 instead of 10 gained at most 0.4 evaluations
-    /// on average per length for 2.5 times the run time).
+    /// 19/20 to 20/20 at T = 144 and 192, and 50 instead of 10 saved 0–0.4 evaluations on
+    /// average at T = 96–192 and 1.5 at T = 288 for 2.5 times the run time).
     pub stall_iterations: usize,
     /// Stop at the first iterate whose torque residual is within tolerance even if the
     /// locations are still moving (default true): the search needs feasibility, not the
