@@ -9,13 +9,24 @@ mod common;
 
 use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
 use dexplan::plan::admm::AdmmStatus;
-use dexplan::plan::contact_plan::evaluate;
+use dexplan::plan::contact_plan::{PlanEvaluation, evaluate};
 use dexplan::plan::evaluate::reward;
 use dexplan::plan::sequence::ContactSequence;
 
 /// Slide with curvature, two segments (T = 96), motion seed 1 002 014: the sequence below was
 /// the best one of an exhaustive search when stalls counted as failures.
 const SEQUENCE: &str = "3,2 0,2 1,2 1,2 1,2 1,2 1,2 1,0 1,2 1,2 1,2 1,2";
+
+/// The ADMM ended with the torque balanced to `tolerance` and the sequence is feasible.
+fn assert_balanced(e: &PlanEvaluation, tolerance: f64) {
+    assert!(
+        matches!(e.admm_status, AdmmStatus::Converged | AdmmStatus::Feasible),
+        "{:?}",
+        e.admm_status
+    );
+    assert!(e.torque_residual <= tolerance, "{}", e.torque_residual);
+    assert!(e.feasible);
+}
 
 /// Stall iterations of an impatient ADMM (dexplan's default before it was measured too few).
 const IMPATIENT: usize = 3;
@@ -41,16 +52,7 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
     // Patient: the locations settle and the torque is balanced to the tolerance.
     task.planner.admm.stall_iterations = task.planner.admm.max_iterations;
     let patient = evaluate(&task, &seq).unwrap().evaluation;
-    assert!(
-        matches!(
-            patient.admm_status,
-            AdmmStatus::Converged | AdmmStatus::Feasible
-        ),
-        "{:?}",
-        patient.admm_status
-    );
-    assert!(patient.torque_residual <= task.planner.admm.torque_tolerance);
-    assert!(patient.feasible);
+    assert_balanced(&patient, task.planner.admm.torque_tolerance);
     // The two solutions end within 1 mm (D) of each other.
     assert!((patient.distance - quick.distance).abs() < 1e-3);
 }
@@ -95,16 +97,7 @@ fn the_default_stall_test_waits_for_a_slowly_settling_sequence() {
     let threshold = task.planner.score.threshold;
     let tolerance = task.planner.admm.torque_tolerance;
     let default = evaluate(&task, &seq).unwrap().evaluation;
-    assert!(
-        matches!(
-            default.admm_status,
-            AdmmStatus::Converged | AdmmStatus::Feasible
-        ),
-        "{:?}",
-        default.admm_status
-    );
-    assert!(default.torque_residual <= tolerance);
-    assert!(default.feasible);
+    assert_balanced(&default, tolerance);
     assert!(
         default.path_distance < threshold / 5.0,
         "{}",
