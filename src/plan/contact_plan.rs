@@ -316,10 +316,14 @@ pub fn evaluate(task: &Task, seq: &ContactSequence) -> Result<ContactPlan, Seque
     // their regions, so the integrated motion is what those forces do and D judges it (paper
     // III-A-4). A stall only means the torque residual stopped shrinking fast at the largest ρ:
     // it may be 1e-4 N·m on a few steps, which D sees, or the locations may still be settling.
-    let solved = !matches!(
-        sol.status,
-        AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
-    );
+    // With `require_balance`, only a balanced torque counts.
+    let solved = match settings.score.require_balance {
+        true => matches!(sol.status, AdmmStatus::Converged | AdmmStatus::Feasible),
+        false => !matches!(
+            sol.status,
+            AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
+        ),
+    };
     // The wrench the solution applies, by direct sums of the per-contact forces.
     let mut wrenches = Vec::with_capacity(n);
     let mut steps = Vec::with_capacity(n);

@@ -13,6 +13,10 @@ pub struct ScoreSettings {
     pub beta: f64,
     /// Feasibility threshold D_th on D (default 0.03).
     pub threshold: f64,
+    /// Feasible only where the ADMM balanced the torque (status converged or feasible), not
+    /// where it stalled or hit its iteration limit with forces that still end near the goal
+    /// (default false).
+    pub require_balance: bool,
 }
 
 impl Default for ScoreSettings {
@@ -20,6 +24,7 @@ impl Default for ScoreSettings {
         Self {
             beta: 0.1,
             threshold: 0.03,
+            require_balance: false,
         }
     }
 }

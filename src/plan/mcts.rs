@@ -40,6 +40,14 @@ pub struct MctsSettings {
     pub virtual_loss: f64,
     /// Nodes a rollout may visit while backtracking out of dead ends (default 10000).
     pub rollout_node_limit: usize,
+    /// The first this many rollouts of a search take the likeliest action at every step (ties
+    /// broken at random), later ones draw each action from the prior (default 1). With the
+    /// untrained search's uniform prior both draw uniformly. On Table I with the shipped
+    /// model, 1 instead of 0 took the trained search's average evaluations at T = 96 from 2.10
+    /// to 1.00 and at T = 192 from 2.70 to 1.45; greedy rollouts throughout lost T = 288
+    /// tasks (18/20 against 20/20): once the likeliest completion fails, the search needs
+    /// completions that differ before the last few modes (see `reports/table1.md`).
+    pub greedy_rollouts: usize,
 }
 
 impl Default for MctsSettings {
@@ -52,6 +60,7 @@ impl Default for MctsSettings {
             goal_horizon: 48,
             virtual_loss: 1.0,
             rollout_node_limit: 10_000,
+            greedy_rollouts: 1,
         }
     }
 }
@@ -237,6 +246,8 @@ pub struct Search<'a> {
     stats: SearchStats,
     legal_sums: Vec<(f64, usize)>,
     ik_time: f64,
+    /// Rollouts made so far (the first `greedy_rollouts` are greedy).
+    rollouts: usize,
     /// Wall time spent in `next_feasible` [s].
     run_time: f64,
     /// Wall time of evaluations [s].
@@ -283,6 +294,7 @@ impl<'a> Search<'a> {
             stats: SearchStats::default(),
             legal_sums: vec![(0.0, 0); depth + 1],
             ik_time,
+            rollouts: 0,
             run_time: 0.0,
             eval_time: 0.0,
             evaluated: Vec::new(),
@@ -461,19 +473,23 @@ impl<'a> Search<'a> {
         Some(value)
     }
 
-    /// Completes `chosen` with legal actions drawn from the prior (without replacement, so
+    /// Completes `chosen` with legal actions drawn from the prior, or the likeliest ones for the
+    /// first `greedy_rollouts` rollouts (without replacement either way, so
     /// dead ends are backtracked out of), preferring a sequence not evaluated yet. Returns
     /// `None` if no complete legal sequence exists below (within the node limit).
     fn rollout(&mut self, chosen: Vec<Mode>) -> Option<Vec<Mode>> {
         let mut visited = 0;
         let mut fallback = None;
-        let found = self.rollout_from(chosen, &mut visited, &mut fallback);
+        let greedy = self.rollouts < self.settings.greedy_rollouts;
+        self.rollouts += 1;
+        let found = self.rollout_from(chosen, greedy, &mut visited, &mut fallback);
         found.or(fallback)
     }
 
     fn rollout_from(
         &mut self,
         chosen: Vec<Mode>,
+        greedy: bool,
         visited: &mut usize,
         fallback: &mut Option<Vec<Mode>>,
     ) -> Option<Vec<Mode>> {
@@ -494,23 +510,12 @@ impl<'a> Search<'a> {
         }
         let (mut prior, _) = self.guide(&chosen, &legal);
         while !legal.is_empty() {
-            let total: f64 = prior.iter().sum();
-            let pick = if total > 0.0 {
-                let mut x = self.rng.gen_range(0.0..total);
-                let mut k = 0;
-                while k + 1 < prior.len() && x >= prior[k] {
-                    x -= prior[k];
-                    k += 1;
-                }
-                k
-            } else {
-                self.rng.gen_range(0..legal.len())
-            };
+            let pick = self.draw_rollout_action(&prior, greedy);
             let a = legal.swap_remove(pick);
             prior.swap_remove(pick);
             let mut next = chosen.clone();
             next.push(self.rules.modes[a].clone());
-            if let Some(done) = self.rollout_from(next, visited, fallback) {
+            if let Some(done) = self.rollout_from(next, greedy, visited, fallback) {
                 return Some(done);
             }
             if *visited > self.settings.rollout_node_limit {
@@ -518,6 +523,31 @@ impl<'a> Search<'a> {
             }
         }
         None
+    }
+
+    /// An index drawn with probability ∝ prior, or the likeliest (ties at random) while
+    /// `greedy` holds; uniform when the prior is all zero.
+    fn draw_rollout_action(&mut self, prior: &[f64], greedy: bool) -> usize {
+        let top = prior.iter().copied().fold(0.0, f64::max);
+        if top <= 0.0 {
+            return self.rng.gen_range(0..prior.len());
+        }
+        // Weights relative to the largest, so a greedy and a drawn rollout use the random
+        // stream alike: with a uniform prior they pick the same action.
+        let weights: Vec<f64> = prior
+            .iter()
+            .map(|&p| match greedy {
+                true => f64::from(u8::from(p >= top * (1.0 - 1e-12))),
+                false => p / top,
+            })
+            .collect();
+        let mut x = self.rng.gen_range(0.0..weights.iter().sum::<f64>());
+        let mut k = 0;
+        while k + 1 < weights.len() && x >= weights[k] {
+            x -= weights[k];
+            k += 1;
+        }
+        k
     }
 
     /// What the selected leaf needs: a value known now, or an evaluation.
