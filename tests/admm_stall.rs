@@ -3,7 +3,7 @@
 //! same sequence, a second method, agrees that the sequence works; and a stalled solution far
 //! off balance that ends near the goal by chance is refused, because its path is not. The
 //! stall test itself must not give up early: the default waits long enough for sequences that
-//! settle slowly.
+//! settle slowly. With `require_balance` a stalled solution is refused however near it ends.
 
 mod common;
 
@@ -55,6 +55,23 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
     assert_balanced(&patient, task.planner.admm.torque_tolerance);
     // The two solutions end within 1 mm (D) of each other.
     assert!((patient.distance - quick.distance).abs() < 1e-3);
+}
+
+#[test]
+fn require_balance_refuses_a_stalled_solution_that_ends_near_the_goal() {
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_014).unwrap();
+    let seq = ContactSequence::parse(SEQUENCE, 2).unwrap();
+    task.planner.admm.stall_iterations = IMPATIENT;
+    let judged_by_d = evaluate(&task, &seq).unwrap().evaluation;
+    task.planner.score.require_balance = true;
+    let strict = evaluate(&task, &seq).unwrap().evaluation;
+    assert_eq!(strict.admm_status, AdmmStatus::Stalled);
+    // The same solution, within a tenth of the threshold, feasible only when judged by D.
+    assert_eq!(strict.distance, judged_by_d.distance);
+    assert!(strict.distance < task.planner.score.threshold / 10.0);
+    assert!(judged_by_d.feasible);
+    assert!(!strict.feasible);
+    assert_eq!(strict.reward, 0.0);
 }
 
 #[test]

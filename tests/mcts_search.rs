@@ -1,11 +1,12 @@
 //! The search: PUCT on a toy tree, the memo (no sequence evaluated twice), seeded
-//! reproducibility, parallel rounds, and clear statuses when nothing is feasible.
+//! reproducibility, parallel rounds, greedy first rollouts, and clear statuses when nothing
+//! is feasible.
 
 mod common;
 
 use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchStatus, plan, puct_best};
 use dexplan::plan::modes::{Mode, ModeRules};
-use dexplan::plan::policy::Uniform;
+use dexplan::plan::policy::{PolicyInput, PolicyValue, Uniform};
 use dexplan::plan::reach::Reachability;
 use dexplan::task::Task;
 use std::collections::HashSet;
@@ -182,4 +183,68 @@ fn ik_is_solved_once_per_task() {
         first.times.ik
     );
     assert!(std::ptr::eq(task.reachability(), task.reachability()));
+}
+
+/// A guide that prefers modes whose regions sum higher: prior ∝ 1 + Σ regions, value 0.
+struct PreferHigh;
+
+impl PolicyValue for PreferHigh {
+    fn evaluate(&self, input: &PolicyInput) -> (Vec<f64>, f64) {
+        let w: Vec<f64> = input
+            .legal
+            .iter()
+            .map(|m| 1.0 + m.iter().sum::<usize>() as f64)
+            .collect();
+        let total: f64 = w.iter().sum();
+        (w.iter().map(|x| x / total).collect(), 0.0)
+    }
+
+    fn name(&self) -> &str {
+        "prefer-high"
+    }
+}
+
+#[test]
+fn the_first_rollout_takes_the_likeliest_action_at_every_step() {
+    // Nothing is feasible, so the search goes on past its first rollout.
+    let task = hopeless_slide();
+    let rules = ModeRules::new(&task, &Reachability::compute(&task));
+    // The likeliest completion by hand: at every step the legal mode with the largest region
+    // sum, the earliest of the tied ones.
+    let mut likeliest: Vec<Mode> = Vec::new();
+    while likeliest.len() < rules.depth() {
+        let legal = rules.legal(&likeliest);
+        let best = legal
+            .iter()
+            .map(|&a| rules.modes[a].iter().sum::<usize>())
+            .max()
+            .unwrap();
+        let ties: Vec<usize> = legal
+            .into_iter()
+            .filter(|&a| rules.modes[a].iter().sum::<usize>() == best)
+            .collect();
+        assert_eq!(ties.len(), 1, "the test needs one likeliest mode per step");
+        likeliest.push(rules.modes[ties[0]].clone());
+    }
+    let first = |greedy_rollouts: usize, seed: u64| {
+        let s = MctsSettings {
+            budget: 3,
+            seed,
+            greedy_rollouts,
+            ..MctsSettings::default()
+        };
+        let o = plan(&task, &PreferHigh, &s);
+        assert_eq!(o.evaluations, 3);
+        o.evaluated[0].0.modes.clone()
+    };
+    for seed in 0..4 {
+        assert_eq!(first(1, seed), likeliest, "seed {seed}");
+    }
+    // Drawn from the prior instead, the first rollout wanders off the likeliest path.
+    let drawn = (0..16).filter(|&seed| first(0, seed) != likeliest).count();
+    // (14 of 16 with this guide; greedy rollouts would leave it in none.)
+    assert!(
+        drawn >= 8,
+        "only {drawn} of 16 drawn rollouts left the likeliest path"
+    );
 }

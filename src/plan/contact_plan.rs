@@ -130,8 +130,8 @@ pub struct PlanEvaluation {
     pub path_distance: f64,
     /// Reward in [0, 1].
     pub reward: f64,
-    /// The optimiser left a solution, D ≤ D_th, and the integrated motion stayed within D_th
-    /// of the desired one at every step.
+    /// The optimiser left a solution (one with the torque balanced, with `require_balance`),
+    /// D ≤ D_th, and the integrated motion stayed within D_th of the desired one at every step.
     pub feasible: bool,
     /// How the ADMM ended.
     pub admm_status: AdmmStatus,
