@@ -156,7 +156,7 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         workers: usize,
         /// Base scenario (only its motion is replaced).
-        #[arg(long, default_value = learn::tasks::BASE_SCENARIO)]
+        #[arg(long, default_value = learn::tasks::COLLECT_SCENARIO)]
         scenario: PathBuf,
         /// Start afresh instead of resuming.
         #[arg(long)]

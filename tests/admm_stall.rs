@@ -128,3 +128,22 @@ fn the_default_stall_test_waits_for_a_slowly_settling_sequence() {
     assert!(!impatient.feasible);
     assert!(impatient.path_distance > 5.0 * threshold);
 }
+
+#[test]
+fn the_default_stall_test_waits_for_a_sequence_that_balances_after_17_iterations() {
+    // Two segments (T = 96), motion seed 1 002 016: the learned search's first sequence. Given
+    // up after 14 iterations (10 at the largest ρ) it is off balance by about 2e-4 N·m and
+    // ends 2° off the goal, within D ≤ 0.03; waited for, it balances and ends within 0.5°.
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_016).unwrap();
+    let seq = ContactSequence::parse("0,2 0,2 1,2 1,2 1,2 1,2 1,2 0,2 1,2 1,2 1,2 1,2", 2).unwrap();
+    let tolerance = task.planner.admm.torque_tolerance;
+    let default = evaluate(&task, &seq).unwrap().evaluation;
+    assert_balanced(&default, tolerance);
+    assert!(default.error_deg < 0.5, "{}°", default.error_deg);
+
+    task.planner.admm.stall_iterations = 10;
+    let hasty = evaluate(&task, &seq).unwrap().evaluation;
+    assert_eq!(hasty.admm_status, AdmmStatus::Stalled);
+    assert!(hasty.torque_residual > 100.0 * tolerance);
+    assert!(hasty.error_deg > 1.5, "{}°", hasty.error_deg);
+}

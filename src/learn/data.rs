@@ -50,7 +50,7 @@ pub struct CollectSettings {
 impl Default for CollectSettings {
     fn default() -> Self {
         Self {
-            scenario: PathBuf::from(super::tasks::BASE_SCENARIO),
+            scenario: PathBuf::from(super::tasks::COLLECT_SCENARIO),
             tasks: 300,
             segments: 2,
             budget: 200,

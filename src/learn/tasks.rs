@@ -9,6 +9,11 @@ use std::path::Path;
 /// The base scenario of learning, relative to the repository root.
 pub const BASE_SCENARIO: &str = "scenarios/learning/sc_composite.toml";
 
+/// The base scenario of self-play collection: the learning one with an ADMM that gives up on a
+/// stalled sequence sooner, because the training-mode search spends most of its budget on
+/// sequences that fail.
+pub const COLLECT_SCENARIO: &str = "scenarios/learning/sc_collect.toml";
+
 /// Seeds of test tasks start here; collection refuses seeds from here on, so no test task is
 /// ever in the training data.
 pub const TEST_SEED_BASE: u64 = 1_000_000;

@@ -47,12 +47,16 @@ pub struct AdmmSettings {
     pub rho_factor: f64,
     /// Largest ρ (default 1e9; all five primitives still solve at ρ = 1e9).
     pub rho_max: f64,
-    /// Iterations at the largest ρ without enough decrease before giving up (default 10: with
+    /// Iterations at the largest ρ without enough decrease before giving up (default 25: with
     /// 3, sequences the ADMM balances in 12–16 iterations were given up after 6, among them
-    /// the second one the learned search tried on a T = 192 test task it then failed; on Table
-    /// I's T = 96–288 tasks with the same model, 10 instead of 3 took the trained search from
-    /// 19/20 to 20/20 at T = 144 and 192, and 50 instead of 10 saved 0–0.4 evaluations on
-    /// average at T = 96–192 and 1.5 at T = 288 for 2.5 times the run time).
+    /// the second one the learned search tried on a T = 192 test task it then failed; with 10,
+    /// a T = 96 sequence that balances after 17 iterations was given up after 14, still within
+    /// D ≤ 0.03 but 2.0° off instead of 0.3°. On Table I with the shipped model, 25 instead of
+    /// 10 kept the trained search's evaluations (1.10 instead of 1.20 at T = 144, 5.40 instead
+    /// of 9.45 at T = 288) and cut its worst plan errors from 2.0°, 9.8° and 16.6° to 0.6°,
+    /// 1.1° and 1.9° at T = 96, 144 and 192, for 1.9 times the time of the whole table (343 s
+    /// against 184 s); 50 gave the trained search the same evaluations and errors at
+    /// T = 48–192 in 1.6 times the time of 25.
     pub stall_iterations: usize,
     /// Stop at the first iterate whose torque residual is within tolerance even if the
     /// locations are still moving (default true): the search needs feasibility, not the
@@ -89,7 +93,7 @@ impl Default for AdmmSettings {
             decrease: 0.25,
             rho_factor: 10.0,
             rho_max: 1e9,
-            stall_iterations: 10,
+            stall_iterations: 25,
             stop_when_feasible: true,
             max_iterations: 50,
             torque_tolerance: 1e-6,
