@@ -43,10 +43,11 @@ pub struct MctsSettings {
     /// The first this many rollouts of a search take the likeliest action at every step (ties
     /// broken at random), later ones draw each action from the prior (default 1). With the
     /// untrained search's uniform prior both draw uniformly. On Table I with the shipped
-    /// model, 1 instead of 0 took the trained search's average evaluations at T = 96 from 2.10
-    /// to 1.00 and at T = 192 from 2.70 to 1.45; greedy rollouts throughout lost T = 288
-    /// tasks (18/20 against 20/20): once the likeliest completion fails, the search needs
-    /// completions that differ before the last few modes (see `reports/table1.md`).
+    /// model (and the ADMM's `stall_iterations = 10`), 1 instead of 0 took the trained
+    /// search's average evaluations at T = 96 from 2.10 to 1.00 and at T = 192 from 2.70 to
+    /// 1.45; greedy rollouts throughout lost T = 288 tasks (18/20 against 20/20): once the
+    /// likeliest completion fails, the search needs completions that differ before the last
+    /// few modes (see the README's Table I section).
     pub greedy_rollouts: usize,
 }
 
