@@ -3,6 +3,7 @@
 //! parts) simulation in the loop. See `README.md` and `shared/SPEC.md`.
 #![warn(missing_docs)]
 
+pub mod dynamics;
 pub mod inspect;
 pub mod learn;
 pub mod motion;

@@ -10,7 +10,7 @@ mod common;
 use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
 use dexplan::plan::admm::AdmmStatus;
 use dexplan::plan::contact_plan::{PlanEvaluation, evaluate};
-use dexplan::plan::evaluate::reward;
+use dexplan::plan::score::reward;
 use dexplan::plan::sequence::ContactSequence;
 
 /// Slide with curvature, two segments (T = 96), motion seed 1 002 014: the sequence below was

@@ -3,8 +3,8 @@
 
 mod common;
 
+use dexplan::dynamics::{PoseError, Wrench, integrate};
 use dexplan::motion::se3;
-use dexplan::plan::evaluate::{PoseError, Wrench, integrate};
 
 #[test]
 fn a_static_cube_needs_exactly_its_weight() {

@@ -1,8 +1,9 @@
 //! The plan file (`dexplan.plan/1`, SPEC §8): a contact sequence with its solved locations and
 //! forces, per step, and its evaluation; and the evaluation of a sequence that produces it.
 
+use crate::dynamics::{PoseError, Wrench, integrate};
 use crate::plan::admm::{self, AdmmStatus, IterationRecord};
-use crate::plan::evaluate::{PoseError, Wrench, integrate, reward};
+use crate::plan::score::reward;
 use crate::plan::sequence::{ContactSequence, SequenceError};
 use crate::task::Task;
 use crate::world::GRAVITY;

@@ -2,16 +2,16 @@
 
 pub mod admm;
 pub mod contact_plan;
-pub mod evaluate;
 pub mod mcts;
 pub mod modes;
 pub mod policy;
 pub mod reach;
+pub mod score;
 pub mod sequence;
 
 use crate::settings::{Invalid, at_least_one, positive, within};
 use crate::world::IkSettings;
-use evaluate::ScoreSettings;
+use score::ScoreSettings;
 use serde::{Deserialize, Serialize};
 
 /// Planner settings, the `[planner]` table of a scenario (all optional, SPEC defaults).
