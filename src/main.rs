@@ -290,8 +290,7 @@ impl SearchArgs {
         if let Some(t) = self.threads {
             s.threads = t;
         }
-        s.validate()
-            .map_err(|(field, reason)| anyhow::anyhow!("--{field}: {reason}"))?;
+        s.validate().map_err(|e| anyhow::anyhow!("--{e}"))?;
         Ok(s)
     }
 }

@@ -1,25 +1,42 @@
-//! Value checks shared by every settings table; each failure is the field and why.
+//! Value checks shared by every settings table; each failure names the field and says why.
 
-/// A refused value: the field (relative to its table) and the reason.
-pub type Invalid = (String, String);
+/// A refused settings value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct Invalid {
+    /// The field, relative to its table (e.g. `admm.rho`).
+    pub field: String,
+    /// Why the value was refused.
+    pub reason: String,
+}
+
+impl Invalid {
+    /// A refusal of `field` for `reason`.
+    pub fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
 
 /// `v` must be finite and satisfy `ok`; `what` says what is required.
-pub fn check(field: &str, v: f64, ok: bool, what: &str) -> Result<(), Invalid> {
+pub fn require(field: &str, v: f64, ok: bool, what: &str) -> Result<(), Invalid> {
     if v.is_finite() && ok {
         Ok(())
     } else {
-        Err((field.to_string(), format!("{v}: {what}")))
+        Err(Invalid::new(field, format!("{v}: {what}")))
     }
 }
 
 /// `v` must be a finite positive number.
 pub fn positive(field: &str, v: f64) -> Result<(), Invalid> {
-    check(field, v, v > 0.0, "must be a positive number")
+    require(field, v, v > 0.0, "must be a positive number")
 }
 
 /// `v` must be finite and not negative.
 pub fn non_negative(field: &str, v: f64) -> Result<(), Invalid> {
-    check(field, v, v >= 0.0, "must not be negative")
+    require(field, v, v >= 0.0, "must not be negative")
 }
 
 /// A count that must be at least 1.
@@ -27,11 +44,11 @@ pub fn at_least_one(field: &str, n: usize) -> Result<(), Invalid> {
     if n >= 1 {
         Ok(())
     } else {
-        Err((field.to_string(), "must be at least 1".into()))
+        Err(Invalid::new(field, "must be at least 1"))
     }
 }
 
 /// Prefixes the field of a refusal with its table, e.g. `admm.` + `rho`.
 pub fn within(table: &str, r: Result<(), Invalid>) -> Result<(), Invalid> {
-    r.map_err(|(field, reason)| (format!("{table}.{field}"), reason))
+    r.map_err(|e| Invalid::new(format!("{table}.{}", e.field), e.reason))
 }

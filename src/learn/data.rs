@@ -69,8 +69,8 @@ impl CollectSettings {
         at_least_one("budget", self.budget)?;
         positive("temperature", self.temperature)?;
         if self.seed.saturating_add(self.tasks as u64) > TEST_SEED_BASE {
-            return Err((
-                "seed".into(),
+            return Err(Invalid::new(
+                "seed",
                 format!("seeds from {TEST_SEED_BASE} on are kept for test tasks"),
             ));
         }
@@ -329,7 +329,7 @@ pub fn collect(
 ) -> Result<usize, LearnError> {
     settings
         .validate()
-        .map_err(|(field, reason)| LearnError::Settings { field, reason })?;
+        .map_err(|Invalid { field, reason }| LearnError::Settings { field, reason })?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| LearnError::io(dir, e))?;
     }

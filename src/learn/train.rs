@@ -7,7 +7,7 @@ use super::data::{Dataset, Sample};
 use super::features::ActionSpace;
 use super::model::{DataSummary, FitReport, Model, ModelInfo};
 use super::net::{Batch, Net, NetConfig, NetKind, Normalization, StateView};
-use crate::settings::{Invalid, at_least_one, check, non_negative, positive};
+use crate::settings::{Invalid, at_least_one, non_negative, positive, require};
 use candle_core::{D, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::SeedableRng;
@@ -65,14 +65,14 @@ impl TrainSettings {
         at_least_one("epochs", self.epochs)?;
         at_least_one("batch", self.batch)?;
         positive("learning_rate", self.learning_rate)?;
-        check(
+        require(
             "validation",
             self.validation,
             (0.0..1.0).contains(&self.validation),
             "must be in [0, 1)",
         )?;
         at_least_one("patience", self.patience)?;
-        check(
+        require(
             "gate_precision",
             self.gate_precision,
             (0.0..=1.0).contains(&self.gate_precision),
@@ -80,7 +80,7 @@ impl TrainSettings {
         )?;
         at_least_one("net.recurrent", self.net.recurrent)?;
         non_negative("net.dropout", self.net.dropout)?;
-        check(
+        require(
             "net.dropout",
             self.net.dropout,
             self.net.dropout < 1.0,
@@ -123,7 +123,7 @@ pub fn train(
 ) -> Result<Model, LearnError> {
     settings
         .validate()
-        .map_err(|(field, reason)| LearnError::Settings { field, reason })?;
+        .map_err(|Invalid { field, reason }| LearnError::Settings { field, reason })?;
     let tasks = || {
         data.iter()
             .flat_map(|(f, d)| d.tasks.iter().map(move |t| (f, t)))

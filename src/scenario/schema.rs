@@ -3,6 +3,7 @@
 use super::{ScenarioError, read_toml};
 use crate::motion::{Goal, Primitive, Timing, Trajectory};
 use crate::plan::PlannerSettings;
+use crate::settings::Invalid;
 use crate::sim::SimSettings;
 use crate::task::Task;
 use crate::world::urdf::{BUILTIN_FINGER_NAME, UrdfModel};
@@ -461,13 +462,15 @@ impl ScenarioFile {
             }
         }
         // Simulation.
-        self.sim
-            .validate()
-            .map_err(|(field, reason)| ScenarioError::invalid(f, format!("sim.{field}"), reason))?;
-        // Planner.
-        self.planner.validate().map_err(|(field, reason)| {
-            ScenarioError::invalid(f, format!("planner.{field}"), reason)
+        self.sim.validate().map_err(|Invalid { field, reason }| {
+            ScenarioError::invalid(f, format!("sim.{field}"), reason)
         })?;
+        // Planner.
+        self.planner
+            .validate()
+            .map_err(|Invalid { field, reason }| {
+                ScenarioError::invalid(f, format!("planner.{field}"), reason)
+            })?;
         let name = self.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map_or("task".into(), |s| s.to_string_lossy().into_owned())

@@ -9,7 +9,7 @@ pub mod mujoco;
 pub mod rapier;
 pub mod scene;
 
-use crate::settings::{Invalid, at_least_one, check, non_negative, positive};
+use crate::settings::{Invalid, at_least_one, non_negative, positive, require};
 use crate::world::JointAngles;
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -203,7 +203,7 @@ impl Default for SimSettings {
 impl SimSettings {
     /// Checks every value; on failure returns the field and why.
     pub fn validate(&self) -> Result<(), Invalid> {
-        check(
+        require(
             "dt",
             self.dt,
             self.dt > 0.0 && self.dt <= 0.01,

@@ -19,7 +19,7 @@ mod zstep;
 pub use layout::Block;
 
 use crate::plan::sequence::ContactSequence;
-use crate::settings::{Invalid, at_least_one, check, non_negative, positive};
+use crate::settings::{Invalid, at_least_one, non_negative, positive, require};
 use crate::task::Task;
 use layout::Layout;
 use nalgebra::{Point2, Vector3};
@@ -112,17 +112,17 @@ impl AdmmSettings {
     pub fn validate(&self) -> Result<(), Invalid> {
         positive("rho", self.rho)?;
         let d = self.decrease;
-        check("decrease", d, d > 0.0 && d < 1.0, "must be in (0, 1)")?;
+        require("decrease", d, d > 0.0 && d < 1.0, "must be in (0, 1)")?;
         let f = self.rho_factor;
-        check("rho_factor", f, f > 1.0, "must be above 1")?;
+        require("rho_factor", f, f > 1.0, "must be above 1")?;
         let m = self.rho_max;
-        check("rho_max", m, m >= self.rho, "must be at least rho")?;
+        require("rho_max", m, m >= self.rho, "must be at least rho")?;
         at_least_one("stall_iterations", self.stall_iterations)?;
         at_least_one("max_iterations", self.max_iterations)?;
         positive("torque_tolerance", self.torque_tolerance)?;
         positive("location_tolerance", self.location_tolerance)?;
         let m = self.friction_margin;
-        check(
+        require(
             "friction_margin",
             m,
             (0.0..1.0).contains(&m),
@@ -131,7 +131,7 @@ impl AdmmSettings {
         non_negative("min_ground_normal", self.min_ground_normal)?;
         positive("max_force", self.max_force)?;
         let tol = self.solver_tolerance;
-        check(
+        require(
             "solver_tolerance",
             tol,
             tol > 0.0 && tol < 1e-2,
