@@ -29,10 +29,10 @@ fn bench(c: &mut Criterion) {
             depth: modes,
         };
         group.bench_with_input(BenchmarkId::new("learned", modes), &input, |b, i| {
-            b.iter(|| learned.evaluate(i))
+            b.iter(|| learned.guide(i))
         });
         group.bench_with_input(BenchmarkId::new("untrained", modes), &input, |b, i| {
-            b.iter(|| Uniform.evaluate(i))
+            b.iter(|| Uniform.guide(i))
         });
     }
     group.finish();

@@ -3,9 +3,9 @@
 
 use dexplan::plan::mcts::plan;
 use dexplan::plan::policy::Uniform;
+use dexplan::scenario::Scenario;
 use dexplan::sim::execute::{ExecSample, ExecutionObserver, execute};
 use dexplan::sim::{Backend, ContactBody, Scene};
-use dexplan::task::Task;
 
 struct Trace {
     next: f64,
@@ -54,19 +54,20 @@ fn main() -> anyhow::Result<()> {
     let path = std::env::args()
         .nth(1)
         .ok_or_else(|| anyhow::anyhow!("usage: cargo run --example trace_execution -- SCENARIO"))?;
-    let task = Task::load(std::path::Path::new(&path))?;
-    let outcome = plan(&task, &Uniform, &task.planner.mcts);
+    let scenario = Scenario::load(std::path::Path::new(&path))?;
+    let problem = &scenario.problem;
+    let outcome = plan(problem, &Uniform, &problem.settings().mcts);
     let p = outcome
         .plan
         .ok_or_else(|| anyhow::anyhow!("{path}: the search found no plan to execute"))?;
     println!("sequence {}", p.contact_sequence().to_text());
-    let scene = Scene::of(&task);
-    let mut sim = Backend::Rapier.build(&scene, &task.sim)?;
+    let scene = Scene::of(&problem.task);
+    let mut sim = Backend::Rapier.build(&scene, &scenario.sim)?;
     let e = execute(
         &p,
         &scene.fingers,
         sim.as_mut(),
-        &task.sim,
+        &scenario.sim,
         &mut Trace { next: -1.0 },
     );
     println!("final {:.2} cm {:.2} deg", e.error_cm, e.error_deg);

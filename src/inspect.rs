@@ -1,11 +1,10 @@
 //! The `inspect` report: what a task asks for, mode by mode, and what the fingers can reach
 //! (the input of the search heuristics).
 
+use crate::plan::Problem;
 use crate::plan::reach::Reachability;
-use crate::task::Task;
 use crate::world::MOTION_EPS;
 use serde::Serialize;
-use std::fmt::Write;
 
 /// One contact mode of a task.
 #[derive(Debug, Clone, Serialize)]
@@ -55,8 +54,9 @@ pub struct InspectReport {
 
 impl InspectReport {
     /// Builds the report (solves the reachability IK).
-    pub fn new(task: &Task) -> Self {
-        let reach = task.reachability().clone();
+    pub fn new(problem: &Problem) -> Self {
+        let task = &problem.task;
+        let reach = problem.reachability().clone();
         let traj = &task.trajectory;
         let modes = (0..traj.modes())
             .map(|n| {
@@ -123,10 +123,11 @@ impl InspectReport {
             reachability: reach,
         }
     }
+}
 
-    /// Human-readable text.
-    pub fn to_text(&self) -> String {
-        let mut s = String::new();
+/// The text `inspect` prints: the task, its goal, and a line per mode.
+impl std::fmt::Display for InspectReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let regions: Vec<String> = self
             .regions
             .iter()
@@ -134,8 +135,8 @@ impl InspectReport {
             .collect();
         let p = self.final_position;
         let r = self.final_rotation_deg;
-        let _ = writeln!(
-            s,
+        writeln!(
+            f,
             "task {}: T = {} steps of {} s, d = {}, {} modes; regions {}",
             self.name,
             self.steps,
@@ -143,16 +144,16 @@ impl InspectReport {
             self.mode_steps,
             self.modes.len(),
             regions.join(" ")
-        );
-        let _ = writeln!(
-            s,
+        )?;
+        writeln!(
+            f,
             "  goal: position [{:.4}, {:.4}, {:.4}] m, rotation [{:.2}, {:.2}, {:.2}] deg",
             p[0], p[1], p[2], r[0], r[1], r[2]
-        );
-        let _ = writeln!(
-            s,
+        )?;
+        writeln!(
+            f,
             "  mode  steps    static rot  ground  slide  force z [N]      |torque| max [N·m]  reachable (finger: regions)"
-        );
+        )?;
         for m in &self.modes {
             let tmax = (0..3)
                 .map(|i| m.torque_range[0][i].abs().max(m.torque_range[1][i].abs()))
@@ -173,8 +174,8 @@ impl InspectReport {
                     format!("{}-{}", a[0], a[1])
                 }
             };
-            let _ = writeln!(
-                s,
+            writeln!(
+                f,
                 "  {:>4}  {:>3}-{:<3}  {:<6} {:<4} {:>6}  {:>5}  {:>6.3} .. {:<6.3}  {:>18.2e}  {}",
                 m.mode,
                 m.steps[0],
@@ -187,8 +188,8 @@ impl InspectReport {
                 m.force_range[1][2],
                 tmax,
                 reach.join(" ")
-            );
+            )?;
         }
-        s
+        Ok(())
     }
 }

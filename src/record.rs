@@ -2,7 +2,7 @@
 //! and an execution on a `sim_time` timeline (object, desired ghost, finger links and tips,
 //! planned contact points and force arrows, actual contact points, pose error scalars).
 
-use crate::plan::contact_plan::ContactPlan;
+use crate::plan::plan_file::ContactPlan;
 use crate::sim::execute::{ExecSample, ExecutionObserver};
 use crate::task::Task;
 use nalgebra::{Isometry3, Point3, Vector3};

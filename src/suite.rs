@@ -2,14 +2,14 @@
 //! suites of them: results appended as JSON lines as each task finishes, so an interrupted
 //! suite keeps what it had and resumes where it stopped.
 
-use crate::plan::contact_plan::ContactPlan;
-use crate::plan::mcts::{Search, SearchStatus};
+use crate::plan::mcts::{Search, SearchOutcome, SearchStatus};
+use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::PolicyValue;
+use crate::pool;
 use crate::record::{RecordError, Recorder};
-use crate::scenario::ScenarioError;
+use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::execute::{Execution, execute};
 use crate::sim::{Backend, Scene, SimError};
-use crate::task::Task;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -88,85 +88,50 @@ pub struct RunOutput {
     pub execution: Option<Execution>,
 }
 
-/// Plans `task` with `policy` and proves the plans in simulation: each feasible plan the search
+/// Plans a scenario with `policy` and proves the plans in simulation: each feasible plan the search
 /// yields is executed on `backend` until one ends within the scenario's acceptance
 /// (`[sim] accept_cm`, `accept_deg`) or `max_plans` have been tried; the best execution is
 /// kept. Without a feasible plan, the search's best plan is executed once. Records the kept
 /// plan and its execution to `record` when given. The planner never sees the simulator: the
 /// loop only asks it for its next feasible plan.
-pub fn run_task(
-    task: &Task,
-    scenario: &Path,
+pub fn run_scenario(
+    scenario: &Scenario,
+    path: &Path,
     policy: &dyn PolicyValue,
     backend: Backend,
     record: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
-    let mut search = Search::new(task, policy, task.planner.mcts.clone());
-    let accept =
-        |e: &Execution| e.error_cm <= task.sim.accept_cm && e.error_deg <= task.sim.accept_deg;
-    let mut kept: Option<(ContactPlan, Execution)> = None;
-    let mut executed = 0;
-    while executed < task.sim.max_plans {
-        let Some(plan) = search.next_feasible() else {
-            break;
-        };
-        let execution = execute_plan(task, &plan, backend, None)?;
-        executed += 1;
-        let ok = accept(&execution);
-        let better = kept
-            .as_ref()
-            .is_none_or(|(_, k)| execution.final_error.distance < k.final_error.distance);
-        if better {
-            kept = Some((plan, execution));
-        }
-        if ok {
-            break;
-        }
-    }
+    let problem = &scenario.problem;
+    let mut search = Search::new(problem, policy, problem.settings().mcts.clone());
+    let mut proof = prove_plans(&mut search, scenario, backend)?;
     let outcome = search.outcome();
-    if let (None, Some(plan)) = (&kept, &outcome.plan) {
-        let execution = execute_plan(task, plan, backend, None)?;
-        executed += 1;
-        kept = Some((plan.clone(), execution));
+    if let (None, Some(plan)) = (&proof.kept, &outcome.plan) {
+        let execution = execute_plan(scenario, plan, backend, None)?;
+        proof.executed += 1;
+        proof.kept = Some(Kept {
+            plan: plan.clone(),
+            execution,
+        });
     }
-    let recording = match (record, &kept) {
-        (Some(path), Some((plan, _))) => {
-            let mut recorder = Recorder::create(path, task)?;
-            recorder.plan(plan);
-            execute_plan(task, plan, backend, Some(&mut recorder))?;
-            Some(recorder.finish()?)
-        }
+    let recording = match (record, &proof.kept) {
+        (Some(file), Some(kept)) => Some(record_kept(scenario, &kept.plan, backend, file)?),
         _ => None,
     };
-    let nan = [f64::NAN; 2];
-    let (plan, execution) = match kept {
-        Some((p, e)) => (Some(p), Some(e)),
+    let (plan, execution) = match proof.kept {
+        Some(k) => (Some(k.plan), Some(k.execution)),
         None => (None, None),
     };
-    let result = TaskResult {
-        task: task.name.clone(),
-        scenario: scenario.to_path_buf(),
+    let result = TaskResult::of(&RunRecord {
+        scenario,
+        path,
         backend,
-        status: outcome.status,
-        evaluations: outcome.evaluations,
+        outcome: &outcome,
         feasible_plans: search.feasible_found(),
-        plans_executed: executed,
-        accepted: execution.as_ref().is_some_and(accept),
-        plan_time_s: outcome.times.total,
-        plan_error: plan
-            .as_ref()
-            .map_or(nan, |p| [p.evaluation.error_cm, p.evaluation.error_deg]),
-        sim_error: execution
-            .as_ref()
-            .map_or(nan, |e| [e.error_cm, e.error_deg]),
-        dropped: execution.as_ref().is_some_and(|e| e.dropped),
-        knocked_over: execution.as_ref().is_some_and(|e| e.knocked_over),
-        tracking_rms_m: execution.as_ref().map_or(f64::NAN, |e| e.tracking_rms_m),
-        sim_time_s: execution.as_ref().map_or(0.0, |e| e.wall_time_s),
-        realtime_factor: execution.as_ref().map_or(0.0, |e| e.realtime_factor),
-        sequence: plan.as_ref().map(|p| p.contact_sequence().to_text()),
+        plans_executed: proof.executed,
+        plan: plan.as_ref(),
+        execution: execution.as_ref(),
         recording,
-    };
+    });
     Ok(RunOutput {
         result,
         plan,
@@ -174,15 +139,120 @@ pub fn run_task(
     })
 }
 
-/// Executes a plan of `task` on `backend`, feeding `recorder` if given.
+/// What a result line is made from.
+struct RunRecord<'a> {
+    scenario: &'a Scenario,
+    path: &'a Path,
+    backend: Backend,
+    outcome: &'a SearchOutcome,
+    feasible_plans: usize,
+    plans_executed: usize,
+    plan: Option<&'a ContactPlan>,
+    execution: Option<&'a Execution>,
+    recording: Option<PathBuf>,
+}
+
+/// A plan with its execution.
+struct Kept {
+    plan: ContactPlan,
+    execution: Execution,
+}
+
+/// The plans executed so far and the best of them.
+struct Proof {
+    kept: Option<Kept>,
+    executed: usize,
+}
+
+/// The execution ended within the scenario's acceptance.
+fn accepted(scenario: &Scenario, e: &Execution) -> bool {
+    e.error_cm <= scenario.sim.accept_cm && e.error_deg <= scenario.sim.accept_deg
+}
+
+/// Executes the search's feasible plans until one is accepted or `max_plans` were tried;
+/// keeps the one that ended closest to the goal.
+fn prove_plans(
+    search: &mut Search,
+    scenario: &Scenario,
+    backend: Backend,
+) -> Result<Proof, RunError> {
+    let mut proof = Proof {
+        kept: None,
+        executed: 0,
+    };
+    while proof.executed < scenario.sim.max_plans {
+        let Some(plan) = search.next_feasible() else {
+            break;
+        };
+        let execution = execute_plan(scenario, &plan, backend, None)?;
+        proof.executed += 1;
+        let ok = accepted(scenario, &execution);
+        let better = proof
+            .kept
+            .as_ref()
+            .is_none_or(|k| execution.final_error.distance < k.execution.final_error.distance);
+        if better {
+            proof.kept = Some(Kept { plan, execution });
+        }
+        if ok {
+            break;
+        }
+    }
+    Ok(proof)
+}
+
+/// Executes the kept plan once more with a recorder; returns the recording.
+fn record_kept(
+    scenario: &Scenario,
+    plan: &ContactPlan,
+    backend: Backend,
+    file: &Path,
+) -> Result<PathBuf, RunError> {
+    let mut recorder = Recorder::create(file, scenario.task())?;
+    recorder.plan(plan);
+    execute_plan(scenario, plan, backend, Some(&mut recorder))?;
+    Ok(recorder.finish()?)
+}
+
+impl TaskResult {
+    /// The result line of a run (NaN errors where there is no plan or execution).
+    fn of(r: &RunRecord) -> Self {
+        let nan = [f64::NAN; 2];
+        let execution = r.execution;
+        Self {
+            task: r.scenario.task().name.clone(),
+            scenario: r.path.to_path_buf(),
+            backend: r.backend,
+            status: r.outcome.status,
+            evaluations: r.outcome.evaluations,
+            feasible_plans: r.feasible_plans,
+            plans_executed: r.plans_executed,
+            accepted: execution.is_some_and(|e| accepted(r.scenario, e)),
+            sequence: r.plan.map(|p| p.contact_sequence().to_text()),
+            plan_time_s: r.outcome.times.total,
+            plan_error: r
+                .plan
+                .map_or(nan, |p| [p.evaluation.error_cm, p.evaluation.error_deg]),
+            sim_error: execution.map_or(nan, |e| [e.error_cm, e.error_deg]),
+            dropped: execution.is_some_and(|e| e.dropped),
+            knocked_over: execution.is_some_and(|e| e.knocked_over),
+            tracking_rms_m: execution.map_or(f64::NAN, |e| e.tracking_rms_m),
+            sim_time_s: execution.map_or(0.0, |e| e.wall_time_s),
+            realtime_factor: execution.map_or(0.0, |e| e.realtime_factor),
+            recording: r.recording.clone(),
+        }
+    }
+}
+
+/// Executes a plan of `scenario` on `backend`, feeding `recorder` if given.
 pub fn execute_plan(
-    task: &Task,
+    scenario: &Scenario,
     plan: &ContactPlan,
     backend: Backend,
     recorder: Option<&mut Recorder>,
 ) -> Result<Execution, RunError> {
-    let scene = Scene::of(task);
-    let mut sim = backend.build(&scene, &task.sim)?;
+    let scene = Scene::of(scenario.task());
+    let mut sim = backend.build(&scene, &scenario.sim)?;
     let mut none = ();
     let observer: &mut dyn crate::sim::execute::ExecutionObserver = match recorder {
         Some(r) => r,
@@ -192,7 +262,7 @@ pub fn execute_plan(
         plan,
         &scene.fingers,
         sim.as_mut(),
-        &task.sim,
+        &scenario.sim,
         observer,
     ))
 }
@@ -278,42 +348,27 @@ pub fn run_suite(
     let todo: Vec<usize> = (0..scenarios.len())
         .filter(|&i| done[i].is_none())
         .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<TaskResult, RunError>)>();
-    std::thread::scope(|scope| -> Result<(), RunError> {
-        for _ in 0..options.threads.max(1).min(todo.len().max(1)) {
-            let tx = tx.clone();
-            let (todo, next) = (&todo, &next);
-            scope.spawn(move || {
-                loop {
-                    let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    let Some(&i) = todo.get(k) else { break };
-                    let path = &scenarios[i];
-                    let result = Task::load(path).map_err(RunError::from).and_then(|task| {
-                        let record = options
-                            .record
-                            .then(|| options.out.join(format!("{}.rrd", file_stem(path))));
-                        run_task(&task, path, policy, options.backend, record.as_deref())
-                            .map(|o| o.result)
-                    });
-                    if tx.send((i, result)).is_err() {
-                        break;
-                    }
-                }
-            });
-        }
-        drop(tx);
-        for (i, result) in rx {
-            match result {
-                Ok(r) => {
-                    append_result(&results_file, &r)?;
-                    on_event(&SuiteEvent::Done(r.clone()));
-                    done[i] = Some(r);
-                }
-                Err(e) => on_event(&SuiteEvent::Failed(scenarios[i].clone(), e)),
+    let work = |&i: &usize| {
+        let path = &scenarios[i];
+        let record = options
+            .record
+            .then(|| options.out.join(format!("{}.rrd", file_stem(path))));
+        Scenario::load(path)
+            .map_err(RunError::from)
+            .and_then(|s| run_scenario(&s, path, policy, options.backend, record.as_deref()))
+            .map(|o| o.result)
+    };
+    pool::run(&todo, options.threads, work, |k, result| {
+        let i = todo[k];
+        match result {
+            Ok(r) => {
+                append_result(&results_file, &r)?;
+                on_event(&SuiteEvent::Done(r.clone()));
+                done[i] = Some(r);
             }
+            Err(e) => on_event(&SuiteEvent::Failed(scenarios[i].clone(), e)),
         }
-        Ok(())
+        Ok::<(), RunError>(())
     })?;
     Ok(done.into_iter().flatten().collect())
 }

@@ -1,14 +1,10 @@
-//! A manipulation task: everything the planner is given (paper §II-A), built from a scenario.
+//! A manipulation task (paper §II-A): the object, its regions, the ground, the fingers and the
+//! desired motion, with the per-step ground contacts and wrenches derived from them. A leaf
+//! domain type: it knows nothing of planner or simulator settings.
 
 use crate::motion::{Goal, Trajectory, desired_wrench};
-use crate::plan::PlannerSettings;
-use crate::plan::reach::Reachability;
-use crate::scenario::{ScenarioError, ScenarioFile};
-use crate::sim::SimSettings;
 use crate::world::{BoxObject, Finger, Ground, GroundContact, Region};
 use nalgebra::{Isometry3, Point3, Vector3};
-use std::path::Path;
-use std::sync::OnceLock;
 
 /// The parts a task is assembled from (see [`Task`] for their meaning).
 #[derive(Debug, Clone)]
@@ -31,10 +27,6 @@ pub struct TaskParts {
     pub trajectory: Trajectory,
     /// The segment goals the motion was built from.
     pub goals: Vec<Goal>,
-    /// Planner settings.
-    pub planner: PlannerSettings,
-    /// Simulation and execution settings.
-    pub sim: SimSettings,
 }
 
 /// A validated task with the per-step quantities the planner needs precomputed.
@@ -58,16 +50,10 @@ pub struct Task {
     pub trajectory: Trajectory,
     /// The segment goals the motion was built from.
     pub goals: Vec<Goal>,
-    /// Planner settings.
-    pub planner: PlannerSettings,
-    /// Simulation and execution settings (the planner never reads them).
-    pub sim: SimSettings,
     /// Environment contacts at every step (from the desired motion).
     pub ground_contacts: Vec<Vec<GroundContact>>,
     /// Desired force [N] and torque [N·m] about the centre of mass at every step, world axes.
     pub wrenches: Vec<(Vector3<f64>, Vector3<f64>)>,
-    /// The reachability table, solved once per task on first use (every IK query once).
-    reach: OnceLock<Reachability>,
 }
 
 impl Task {
@@ -95,22 +81,9 @@ impl Task {
             fingers: p.fingers,
             trajectory: p.trajectory,
             goals: p.goals,
-            planner: p.planner,
-            sim: p.sim,
             ground_contacts,
             wrenches,
-            reach: OnceLock::new(),
         }
-    }
-
-    /// The reachability table of the search heuristics, computed on first use and kept.
-    pub fn reachability(&self) -> &Reachability {
-        self.reach.get_or_init(|| Reachability::compute(self))
-    }
-
-    /// Reads, validates and builds the task of a scenario file.
-    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        ScenarioFile::read(path)?.into_task(path)
     }
 
     /// The region with number `id` (1-based).

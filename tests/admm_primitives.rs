@@ -5,7 +5,8 @@
 mod common;
 
 use dexplan::plan::admm::AdmmStatus;
-use dexplan::plan::contact_plan::{ContactPlan, evaluate};
+use dexplan::plan::plan_file::ContactPlan;
+use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
@@ -102,9 +103,9 @@ fn hand_picked_sequences_are_feasible_and_physically_consistent() {
         .flat_map(|&(n, t)| [(n, t, true), (n, t, false)])
     {
         let mut task = common::primitive(name);
-        task.planner.admm.stop_when_feasible = stop_when_feasible;
+        task.settings_mut().admm.stop_when_feasible = stop_when_feasible;
         let seq = ContactSequence::parse(text, 2).unwrap();
-        let plan = evaluate(&task, &seq).unwrap();
+        let plan = score_sequence(&task, &seq).unwrap();
         let e = &plan.evaluation;
         println!(
             "{name} (stop when feasible: {stop_when_feasible}): {:?} in {} iterations, D = {:.5} ({:.3} cm, {:.3} deg), {:.1} ms",
@@ -173,7 +174,7 @@ fn re_integrating_the_plan_gives_its_final_pose() {
     // step is fixed by the solution at the desired pose, SPEC §3).
     let task = common::primitive("P");
     let seq = ContactSequence::parse(HAND[4].1, 2).unwrap();
-    let plan = evaluate(&task, &seq).unwrap();
+    let plan = score_sequence(&task, &seq).unwrap();
     let m = plan.object.mass;
     let inertia = Matrix3::from_fn(|i, j| plan.object.inertia[i][j]);
     let first = &plan.steps[0].desired;
@@ -211,7 +212,7 @@ fn re_integrating_the_plan_gives_its_final_pose() {
 #[test]
 fn the_plan_file_round_trips_and_other_formats_are_refused() {
     let task = common::primitive("L");
-    let plan = evaluate(&task, &ContactSequence::parse(HAND[3].1, 2).unwrap()).unwrap();
+    let plan = score_sequence(&task, &ContactSequence::parse(HAND[3].1, 2).unwrap()).unwrap();
     let dir = std::env::temp_dir().join(format!("dexplan-plan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("plan.json");

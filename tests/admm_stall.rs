@@ -9,8 +9,9 @@ mod common;
 
 use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
 use dexplan::plan::admm::AdmmStatus;
-use dexplan::plan::contact_plan::{PlanEvaluation, evaluate};
+use dexplan::plan::plan_file::PlanEvaluation;
 use dexplan::plan::score::reward;
+use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
 
 /// Slide with curvature, two segments (T = 96), motion seed 1 002 014: the sequence below was
@@ -35,14 +36,14 @@ const IMPATIENT: usize = 3;
 fn a_stalled_solution_is_judged_by_its_pose_error() {
     let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_014).unwrap();
     let seq = ContactSequence::parse(SEQUENCE, 2).unwrap();
-    let threshold = task.planner.score.threshold;
+    let threshold = task.settings().score.threshold;
 
     // An impatient ADMM: at the largest ρ the torque residual shrinks by less than the required
     // factor three times in a row (about 1e-4 N·m), and it stops.
-    task.planner.admm.stall_iterations = IMPATIENT;
-    let quick = evaluate(&task, &seq).unwrap().evaluation;
+    task.settings_mut().admm.stall_iterations = IMPATIENT;
+    let quick = score_sequence(&task, &seq).unwrap().evaluation;
     assert_eq!(quick.admm_status, AdmmStatus::Stalled);
-    assert!(quick.torque_residual > task.planner.admm.torque_tolerance);
+    assert!(quick.torque_residual > task.settings().admm.torque_tolerance);
     assert!(quick.distance < threshold / 10.0, "D = {}", quick.distance);
     assert!(quick.path_distance >= quick.distance);
     assert!(quick.path_distance < threshold / 10.0);
@@ -50,9 +51,9 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
     assert_eq!(quick.reward, reward(quick.distance, threshold));
 
     // Patient: the locations settle and the torque is balanced to the tolerance.
-    task.planner.admm.stall_iterations = task.planner.admm.max_iterations;
-    let patient = evaluate(&task, &seq).unwrap().evaluation;
-    assert_balanced(&patient, task.planner.admm.torque_tolerance);
+    task.settings_mut().admm.stall_iterations = task.settings().admm.max_iterations;
+    let patient = score_sequence(&task, &seq).unwrap().evaluation;
+    assert_balanced(&patient, task.settings().admm.torque_tolerance);
     // The two solutions end within 1 mm (D) of each other.
     assert!((patient.distance - quick.distance).abs() < 1e-3);
 }
@@ -61,14 +62,14 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
 fn require_balance_refuses_a_stalled_solution_that_ends_near_the_goal() {
     let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_014).unwrap();
     let seq = ContactSequence::parse(SEQUENCE, 2).unwrap();
-    task.planner.admm.stall_iterations = IMPATIENT;
-    let judged_by_d = evaluate(&task, &seq).unwrap().evaluation;
-    task.planner.score.require_balance = true;
-    let strict = evaluate(&task, &seq).unwrap().evaluation;
+    task.settings_mut().admm.stall_iterations = IMPATIENT;
+    let judged_by_d = score_sequence(&task, &seq).unwrap().evaluation;
+    task.settings_mut().score.require_balance = true;
+    let strict = score_sequence(&task, &seq).unwrap().evaluation;
     assert_eq!(strict.admm_status, AdmmStatus::Stalled);
     // The same solution, within a tenth of the threshold, feasible only when judged by D.
     assert_eq!(strict.distance, judged_by_d.distance);
-    assert!(strict.distance < task.planner.score.threshold / 10.0);
+    assert!(strict.distance < task.settings().score.threshold / 10.0);
     assert!(judged_by_d.feasible);
     assert!(!strict.feasible);
     assert_eq!(strict.reward, 0.0);
@@ -79,11 +80,11 @@ fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
     // Three segments (T = 144), motion seed 1 003 011: this sequence stalls with a torque
     // residual of about 0.4 N·m, spins the cube, and ends 16° from the goal (D < D_th).
     let mut task = composite_task(&common::repo(BASE_SCENARIO), 3, 1_003_011).unwrap();
-    task.planner.admm.stall_iterations = IMPATIENT;
+    task.settings_mut().admm.stall_iterations = IMPATIENT;
     let text = "3,5 0,5 1,5 1,5 1,5 1,5 1,5 0,5 4,5 4,5 4,5 4,5 4,5 4,0 4,5 4,5 4,5 4,5";
     let seq = ContactSequence::parse(text, 2).unwrap();
-    let threshold = task.planner.score.threshold;
-    let e = evaluate(&task, &seq).unwrap().evaluation;
+    let threshold = task.settings().score.threshold;
+    let e = score_sequence(&task, &seq).unwrap().evaluation;
     assert_eq!(e.admm_status, AdmmStatus::Stalled);
     assert!(e.torque_residual > 0.1, "{}", e.torque_residual);
     assert!(e.distance < threshold, "D = {}", e.distance);
@@ -92,8 +93,8 @@ fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
     assert_eq!(e.reward, 0.0);
 
     // Second method: the patient ADMM on the same sequence does not end near the goal at all.
-    task.planner.admm.stall_iterations = task.planner.admm.max_iterations;
-    let patient = evaluate(&task, &seq).unwrap().evaluation;
+    task.settings_mut().admm.stall_iterations = task.settings().admm.max_iterations;
+    let patient = score_sequence(&task, &seq).unwrap().evaluation;
     assert!(
         patient.distance > 5.0 * threshold,
         "D = {}",
@@ -111,9 +112,9 @@ fn the_default_stall_test_waits_for_a_slowly_settling_sequence() {
     let text = "1,2 1,2 1,2 1,2 1,2 1,2 1,2 0,2 1,2 1,2 1,2 1,2 \
                 1,2 1,2 1,2 1,2 1,2 1,2 1,2 1,0 1,3 1,3 1,3 1,3";
     let seq = ContactSequence::parse(text, 2).unwrap();
-    let threshold = task.planner.score.threshold;
-    let tolerance = task.planner.admm.torque_tolerance;
-    let default = evaluate(&task, &seq).unwrap().evaluation;
+    let threshold = task.settings().score.threshold;
+    let tolerance = task.settings().admm.torque_tolerance;
+    let default = score_sequence(&task, &seq).unwrap().evaluation;
     assert_balanced(&default, tolerance);
     assert!(
         default.path_distance < threshold / 5.0,
@@ -121,8 +122,8 @@ fn the_default_stall_test_waits_for_a_slowly_settling_sequence() {
         default.path_distance
     );
 
-    task.planner.admm.stall_iterations = IMPATIENT;
-    let impatient = evaluate(&task, &seq).unwrap().evaluation;
+    task.settings_mut().admm.stall_iterations = IMPATIENT;
+    let impatient = score_sequence(&task, &seq).unwrap().evaluation;
     assert_eq!(impatient.admm_status, AdmmStatus::Stalled);
     assert!(impatient.torque_residual > 1e3 * tolerance);
     assert!(!impatient.feasible);
@@ -136,13 +137,13 @@ fn the_default_stall_test_waits_for_a_sequence_that_balances_after_17_iterations
     // ends 2° off the goal, within D ≤ 0.03; waited for, it balances and ends within 0.5°.
     let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_016).unwrap();
     let seq = ContactSequence::parse("0,2 0,2 1,2 1,2 1,2 1,2 1,2 0,2 1,2 1,2 1,2 1,2", 2).unwrap();
-    let tolerance = task.planner.admm.torque_tolerance;
-    let default = evaluate(&task, &seq).unwrap().evaluation;
+    let tolerance = task.settings().admm.torque_tolerance;
+    let default = score_sequence(&task, &seq).unwrap().evaluation;
     assert_balanced(&default, tolerance);
     assert!(default.error_deg < 0.5, "{}°", default.error_deg);
 
-    task.planner.admm.stall_iterations = 10;
-    let hasty = evaluate(&task, &seq).unwrap().evaluation;
+    task.settings_mut().admm.stall_iterations = 10;
+    let hasty = score_sequence(&task, &seq).unwrap().evaluation;
     assert_eq!(hasty.admm_status, AdmmStatus::Stalled);
     assert!(hasty.torque_residual > 100.0 * tolerance);
     assert!(hasty.error_deg > 1.5, "{}°", hasty.error_deg);

@@ -33,8 +33,8 @@ fn samples_follow_the_rules_and_the_search() {
     let data = Dataset::load(&path).unwrap();
     assert_eq!(data.tasks.len(), 2);
     for record in &data.tasks {
-        let task = composite_task(&s.scenario, 1, s.seed + record.index as u64).unwrap();
-        let rules = ModeRules::new(&task, task.reachability());
+        let problem = composite_task(&s.scenario, 1, s.seed + record.index as u64).unwrap();
+        let rules = ModeRules::new(&problem.task, problem.reachability());
         assert_eq!(record.steps, 48);
         assert!(record.evaluations <= 6 && !record.samples.is_empty());
         let root = record

@@ -8,7 +8,7 @@ use dexplan::motion::se3;
 
 #[test]
 fn a_static_cube_needs_exactly_its_weight() {
-    let task = common::primitive("S");
+    let task = common::primitive("S").task;
     for t in 0..24 {
         let (f, tau) = task.wrenches[t];
         assert_eq!(f, nalgebra::Vector3::new(0.0, 0.0, 0.5 * 9.81));
@@ -19,7 +19,7 @@ fn a_static_cube_needs_exactly_its_weight() {
 #[test]
 fn integrating_the_desired_wrench_ends_near_the_goal() {
     for name in ["S", "SC", "R", "L", "P"] {
-        let task = common::primitive(name);
+        let task = common::primitive(name).task;
         let n = task.trajectory.len();
         let wrenches: Vec<Wrench> = task.wrenches[..n - 1]
             .iter()

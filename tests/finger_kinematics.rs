@@ -12,7 +12,7 @@ fn random_q(rng: &mut impl Rng, limits: [(f64, f64); 3]) -> JointAngles {
 
 #[test]
 fn jacobian_matches_central_differences() {
-    let task = common::primitive("S");
+    let task = common::primitive("S").task;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let h = 1e-6;
     for finger in &task.fingers {
@@ -40,7 +40,7 @@ fn jacobian_matches_central_differences() {
 
 #[test]
 fn ik_reaches_forward_kinematics_targets_within_a_millimetre() {
-    let task = common::primitive("S");
+    let task = common::primitive("S").task;
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let settings = IkSettings {
         tolerance: 1e-3,
@@ -80,7 +80,7 @@ fn ik_reaches_forward_kinematics_targets_within_a_millimetre() {
 fn gravity_torque_is_the_gradient_of_potential_energy() {
     // Holding torque τ = ∂V/∂q with V = −Σ m gᵀ c(q); check by central differences of V
     // computed from the link frames alone.
-    let task = common::primitive("S");
+    let task = common::primitive("S").task;
     let g = nalgebra::Vector3::new(0.0, 0.0, -9.81);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let potential = |f: &dexplan::world::Finger, q: &JointAngles| -> f64 {
@@ -111,7 +111,7 @@ fn gravity_torque_is_the_gradient_of_potential_energy() {
 
 #[test]
 fn link_frames_end_at_the_tip() {
-    let task = common::primitive("S");
+    let task = common::primitive("S").task;
     let f = &task.fingers[0];
     let q = JointAngles::new(0.3, 0.8, -1.9);
     let frames = f.link_frames(&q);

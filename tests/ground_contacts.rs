@@ -5,7 +5,7 @@ mod common;
 
 #[test]
 fn pivoting_keeps_its_edge_on_the_ground_with_two_contacts() {
-    let task = common::primitive("P");
+    let task = common::primitive("P").task;
     let edge: Vec<usize> = task
         .object
         .vertices()
@@ -33,7 +33,7 @@ fn pivoting_keeps_its_edge_on_the_ground_with_two_contacts() {
 
 #[test]
 fn lifting_has_no_ground_contact_once_it_leaves() {
-    let task = common::primitive("L");
+    let task = common::primitive("L").task;
     for t in 0..24 {
         assert_eq!(task.ground_contacts[t].len(), 4, "step {t}");
     }
@@ -44,7 +44,7 @@ fn lifting_has_no_ground_contact_once_it_leaves() {
 
 #[test]
 fn sliding_has_four_sliding_contacts_while_moving() {
-    let task = common::primitive("S");
+    let task = common::primitive("S").task;
     for t in 24..47 {
         let c = &task.ground_contacts[t];
         assert_eq!(c.len(), 4, "step {t}");
@@ -60,7 +60,7 @@ fn sliding_has_four_sliding_contacts_while_moving() {
 
 #[test]
 fn rotating_slides_each_vertex_along_its_own_circle() {
-    let task = common::primitive("R");
+    let task = common::primitive("R").task;
     for t in 24..47 {
         for c in &task.ground_contacts[t] {
             let dir = c.sliding.expect("slides");

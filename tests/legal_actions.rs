@@ -2,12 +2,12 @@
 
 mod common;
 
+use dexplan::plan::Problem;
 use dexplan::plan::modes::{Mode, ModeRules};
-use dexplan::plan::reach::Reachability;
-use dexplan::task::Task;
+use dexplan::scenario::Scenario;
 
-fn rules(task: &Task) -> ModeRules {
-    ModeRules::new(task, &Reachability::compute(task))
+fn rules(problem: &Problem) -> ModeRules {
+    ModeRules::new(&problem.task, problem.reachability())
 }
 
 fn legal_modes(r: &ModeRules, chosen: &[Mode]) -> Vec<Mode> {
@@ -94,8 +94,10 @@ fn an_unreachable_region_never_appears() {
     let text = "[[fingers.base]]\nposition_m = [-0.0506, 0.0, 0.32]\n\
                 [[fingers.base]]\nposition_m = [0.6, 0.0, 0.32]\nyaw_deg = 180.0\n\
                 [motion]\n[[motion.segment]]\nprimitive = \"S\"\n";
-    let task = Task::load(&common::scenario_file("far_finger", text)).unwrap();
-    let r = rules(&task);
+    let problem = Scenario::load(&common::scenario_file("far_finger", text))
+        .unwrap()
+        .problem;
+    let r = rules(&problem);
     let mut first = legal_modes(&r, &[]);
     first.sort();
     assert_eq!(first, vec![vec![0, 0], vec![1, 0], vec![3, 0], vec![5, 0]]);
@@ -139,10 +141,11 @@ fn a_task_without_a_complete_sequence_is_recognised() {
             )
             .unwrap()
         }));
-    for task in tasks {
-        let r = rules(&task);
+    for problem in tasks {
+        let r = rules(&problem);
         let fast = r.has_complete_sequence();
-        assert_eq!(fast, some_sequence(&r, &mut Vec::new()), "{}", task.name);
+        let name = &problem.task.name;
+        assert_eq!(fast, some_sequence(&r, &mut Vec::new()), "{name}");
         seen[fast as usize] = true;
     }
     assert_eq!(seen, [true, true], "both cases occur");

@@ -4,11 +4,11 @@
 
 mod common;
 
+use dexplan::plan::Problem;
 use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchStatus, plan, puct_best};
 use dexplan::plan::modes::{Mode, ModeRules};
-use dexplan::plan::policy::{PolicyInput, PolicyValue, Uniform};
-use dexplan::plan::reach::Reachability;
-use dexplan::task::Task;
+use dexplan::plan::policy::{Guidance, PolicyInput, PolicyValue, Uniform};
+use dexplan::scenario::Scenario;
 use std::collections::HashSet;
 
 fn child(prior: f64, visits: f64, mean: f64) -> ChildStats {
@@ -47,11 +47,13 @@ fn puct_picks_the_known_best_child() {
 
 /// Sliding +y with only finger 2 (based on the +x side), which reaches +x, +y and the top:
 /// none of them can push the cube toward +y, so no sequence is feasible.
-fn hopeless_slide() -> Task {
+fn hopeless_slide() -> Problem {
     let text = "[[fingers.base]]\nposition_m = [-0.6, 0.0, 0.32]\n\
                 [[fingers.base]]\nposition_m = [0.0506, 0.0, 0.32]\nyaw_deg = 180.0\n\
                 [motion]\n[[motion.segment]]\nprimitive = \"S\"\n";
-    Task::load(&common::scenario_file("hopeless_slide", text)).unwrap()
+    Scenario::load(&common::scenario_file("hopeless_slide", text))
+        .unwrap()
+        .problem
 }
 
 /// Every complete legal sequence, by depth-first enumeration of the rules.
@@ -70,7 +72,7 @@ fn all_sequences(rules: &ModeRules, prefix: &mut Vec<Mode>, out: &mut Vec<Vec<Mo
 #[test]
 fn the_memo_evaluates_every_legal_sequence_exactly_once() {
     let task = hopeless_slide();
-    let rules = ModeRules::new(&task, &Reachability::compute(&task));
+    let rules = ModeRules::new(&task.task, task.reachability());
     let mut all = Vec::new();
     all_sequences(&rules, &mut Vec::new(), &mut all);
     assert!(all.len() > 5 && all.len() < 200, "{} sequences", all.len());
@@ -80,7 +82,7 @@ fn the_memo_evaluates_every_legal_sequence_exactly_once() {
     };
     let o = plan(&task, &Uniform, &settings);
     assert_eq!(o.status, SearchStatus::NoLegalSequence);
-    let distinct: HashSet<&Vec<Mode>> = o.evaluated.iter().map(|(s, _)| &s.modes).collect();
+    let distinct: HashSet<&Vec<Mode>> = o.evaluated.iter().map(|e| &e.sequence.modes).collect();
     assert_eq!(
         distinct.len(),
         o.evaluated.len(),
@@ -91,7 +93,7 @@ fn the_memo_evaluates_every_legal_sequence_exactly_once() {
         all.len(),
         "every legal sequence once, then stop"
     );
-    assert!(o.evaluated.iter().all(|(_, r)| *r == 0.0));
+    assert!(o.evaluated.iter().all(|e| e.reward == 0.0));
     assert!(o.plan.is_some_and(|p| !p.evaluation.feasible));
 }
 
@@ -115,7 +117,9 @@ fn a_lift_with_unreachable_regions_ends_with_no_legal_sequence() {
     let text = "[[fingers.base]]\nposition_m = [-0.0506, 0.0, 1.3]\n\
                 [[fingers.base]]\nposition_m = [0.0506, 0.0, 1.3]\nyaw_deg = 180.0\n\
                 [motion]\n[[motion.segment]]\nprimitive = \"L\"\n";
-    let task = Task::load(&common::scenario_file("unreachable_lift", text)).unwrap();
+    let task = Scenario::load(&common::scenario_file("unreachable_lift", text))
+        .unwrap()
+        .problem;
     let o = plan(&task, &Uniform, &MctsSettings::default());
     assert_eq!(o.status, SearchStatus::NoLegalSequence);
     assert_eq!(o.evaluations, 0);
@@ -156,7 +160,11 @@ fn parallel_rounds_find_plans_too() {
             },
         );
         assert_eq!(o.status, SearchStatus::Found, "{name}");
-        let distinct: HashSet<_> = o.evaluated.iter().map(|(s, _)| s.modes.clone()).collect();
+        let distinct: HashSet<_> = o
+            .evaluated
+            .iter()
+            .map(|e| e.sequence.modes.clone())
+            .collect();
         assert_eq!(distinct.len(), o.evaluated.len(), "{name}");
     }
 }
@@ -189,14 +197,17 @@ fn ik_is_solved_once_per_task() {
 struct PreferHigh;
 
 impl PolicyValue for PreferHigh {
-    fn evaluate(&self, input: &PolicyInput) -> (Vec<f64>, f64) {
+    fn guide(&self, input: &PolicyInput) -> Guidance {
         let w: Vec<f64> = input
             .legal
             .iter()
             .map(|m| 1.0 + m.iter().sum::<usize>() as f64)
             .collect();
         let total: f64 = w.iter().sum();
-        (w.iter().map(|x| x / total).collect(), 0.0)
+        Guidance {
+            prior: w.iter().map(|x| x / total).collect(),
+            value: 0.0,
+        }
     }
 
     fn name(&self) -> &str {
@@ -208,7 +219,7 @@ impl PolicyValue for PreferHigh {
 fn the_first_rollout_takes_the_likeliest_action_at_every_step() {
     // Nothing is feasible, so the search goes on past its first rollout.
     let task = hopeless_slide();
-    let rules = ModeRules::new(&task, &Reachability::compute(&task));
+    let rules = ModeRules::new(&task.task, task.reachability());
     // The likeliest completion by hand: at every step the legal mode with the largest region
     // sum, the earliest of the tied ones.
     let mut likeliest: Vec<Mode> = Vec::new();
@@ -235,7 +246,7 @@ fn the_first_rollout_takes_the_likeliest_action_at_every_step() {
         };
         let o = plan(&task, &PreferHigh, &s);
         assert_eq!(o.evaluations, 3);
-        o.evaluated[0].0.modes.clone()
+        o.evaluated[0].sequence.modes.clone()
     };
     for seed in 0..4 {
         assert_eq!(first(1, seed), likeliest, "seed {seed}");

@@ -62,7 +62,7 @@ fn twist_and_acceleration_match_central_differences() {
 #[test]
 fn trajectory_steps_are_static_then_moving_and_end_on_the_goal() {
     for name in ["S", "SC", "R", "L", "P"] {
-        let task = common::primitive(name);
+        let task = common::primitive(name).task;
         let traj = &task.trajectory;
         assert_eq!(traj.len(), 48);
         assert_eq!(traj.modes(), 6);
@@ -82,7 +82,7 @@ fn trajectory_steps_are_static_then_moving_and_end_on_the_goal() {
 fn sliding_with_curvature_follows_an_arc() {
     // The screw of a planar move with yaw is a rotation about a vertical axis: every step is
     // the same distance from that axis.
-    let task = common::primitive("SC");
+    let task = common::primitive("SC").task;
     let xi = se3::log(&(task.start.inverse() * task.trajectory.final_pose()));
     let w = xi.phi;
     let axis_point = w.cross(&xi.rho) / w.norm_squared() + task.start.translation.vector;

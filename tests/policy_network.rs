@@ -78,7 +78,8 @@ fn guide_on(model: Model, legal: &[usize]) -> (Vec<f64>, f64) {
         ],
         depth: 6,
     };
-    Learned::new(model, "test").unwrap().evaluate(&input)
+    let g = Learned::new(model, "test").unwrap().guide(&input);
+    (g.prior, g.value)
 }
 
 fn with_classifier_bias(mut model: Model, bias: f32) -> Model {

@@ -6,10 +6,10 @@ mod common;
 
 use dexplan::plan::policy::Uniform;
 use dexplan::report::baseline::Baseline;
+use dexplan::scenario::Scenario;
 use dexplan::scenario::Suite;
 use dexplan::sim::Backend;
-use dexplan::suite::run_task;
-use dexplan::task::Task;
+use dexplan::suite::run_scenario;
 
 #[test]
 fn primitive_suite_pose_errors_stay_within_the_baseline() {
@@ -17,8 +17,8 @@ fn primitive_suite_pose_errors_stay_within_the_baseline() {
     let suite = Suite::load(&common::repo("scenarios/primitives/suite.toml")).unwrap();
     let mut results = Vec::new();
     for path in &suite.scenarios {
-        let task = Task::load(path).unwrap();
-        let out = run_task(&task, path, &Uniform, Backend::Rapier, None).unwrap();
+        let scenario = Scenario::load(path).unwrap();
+        let out = run_scenario(&scenario, path, &Uniform, Backend::Rapier, None).unwrap();
         println!(
             "{}: simulated {:.2} cm, {:.2} deg",
             out.result.task, out.result.sim_error[0], out.result.sim_error[1]

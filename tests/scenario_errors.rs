@@ -3,7 +3,7 @@
 
 mod common;
 
-use dexplan::task::Task;
+use dexplan::scenario::Scenario;
 
 /// A valid scenario with `patch` lines spliced in at the top level or into a table.
 fn with(table: &str, line: &str) -> String {
@@ -31,7 +31,9 @@ fn with(table: &str, line: &str) -> String {
 /// Loads the scenario and returns the error text, which must name `field` and the file.
 fn refused(tag: &str, text: &str, field: &str) -> String {
     let path = common::scenario_file(tag, text);
-    let err = Task::load(&path).expect_err("must be refused").to_string();
+    let err = Scenario::load(&path)
+        .expect_err("must be refused")
+        .to_string();
     assert!(err.contains(field), "error should name `{field}`: {err}");
     assert!(
         err.contains(&path.display().to_string()),
@@ -43,7 +45,7 @@ fn refused(tag: &str, text: &str, field: &str) -> String {
 #[test]
 fn the_template_itself_is_valid() {
     let path = common::scenario_file("valid", &with("", ""));
-    Task::load(&path).expect("valid");
+    Scenario::load(&path).expect("valid");
 }
 
 #[test]
@@ -183,11 +185,20 @@ fn bad_fingers_and_planner_settings() {
 #[test]
 fn a_random_composite_loads_and_is_seeded() {
     let text = "[motion]\nrandom = { primitive = \"SC\", count = 4, seed = 7 }\n";
-    let a = Task::load(&common::scenario_file("rand_a", text)).unwrap();
-    let b = Task::load(&common::scenario_file("rand_b", text)).unwrap();
+    let a = Scenario::load(&common::scenario_file("rand_a", text))
+        .unwrap()
+        .problem
+        .task;
+    let b = Scenario::load(&common::scenario_file("rand_b", text))
+        .unwrap()
+        .problem
+        .task;
     assert_eq!(a.trajectory.len(), 192);
     assert_eq!(a.trajectory.final_pose(), b.trajectory.final_pose());
     let other = "[motion]\nrandom = { primitive = \"SC\", count = 4, seed = 8 }\n";
-    let c = Task::load(&common::scenario_file("rand_c", other)).unwrap();
+    let c = Scenario::load(&common::scenario_file("rand_c", other))
+        .unwrap()
+        .problem
+        .task;
     assert_ne!(a.trajectory.final_pose(), c.trajectory.final_pose());
 }

@@ -70,7 +70,7 @@ fn a_resting_cube_stays_put_for_five_seconds() {
 }
 
 fn resting_cube(backend: Backend) {
-    let scene = Scene::of(&common::primitive("S"));
+    let scene = Scene::of(&common::primitive("S").task);
     let mut sim = build(backend, &scene);
     let (q, tips) = home(&scene);
     sim.reset(&scene.start, &q);
@@ -100,7 +100,7 @@ fn a_finger_reaches_a_fixed_target_in_free_space() {
 }
 
 fn free_space_target(backend: Backend) {
-    let scene = Scene::of(&common::primitive("S"));
+    let scene = Scene::of(&common::primitive("S").task);
     let mut sim = build(backend, &scene);
     let (q, tips) = home(&scene);
     sim.reset(&scene.start, &q);
@@ -133,7 +133,7 @@ fn tips_agree(backend: Backend) {
     // origins) against the kinematics' tip (built from the folded joint chain), at random
     // joint angles, after a step with the joints held still.
     use rand::{Rng, SeedableRng};
-    let scene = Scene::of(&common::primitive("S"));
+    let scene = Scene::of(&common::primitive("S").task);
     let mut sim = build(backend, &scene);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     for _ in 0..10 {
@@ -165,7 +165,7 @@ fn tips_agree(backend: Backend) {
 #[test]
 fn joint_rates_match_differences_of_joint_angles() {
     for backend in backends() {
-        let scene = Scene::of(&common::primitive("S"));
+        let scene = Scene::of(&common::primitive("S").task);
         let mut sim = build(backend, &scene);
         let (q, _) = home(&scene);
         sim.reset(&scene.start, &q);
@@ -208,7 +208,7 @@ fn backends_agree_on_finger_dynamics() {
     if all.len() < 2 {
         return;
     }
-    let scene = Scene::of(&common::primitive("S"));
+    let scene = Scene::of(&common::primitive("S").task);
     let (q0, _) = home(&scene);
     let end: Vec<JointAngles> = all
         .iter()

@@ -11,11 +11,11 @@ use super::LearnError;
 use super::features::{ActionSpace, GOAL_FEATURES, goal_features};
 use super::model::{Learned, Model};
 use super::tasks::{TEST_SEED_BASE, composite_task};
+use crate::plan::Problem;
 use crate::plan::mcts::{Exploration, MctsSettings, Search};
 use crate::plan::modes::Mode;
 use crate::plan::policy::{PolicyValue, Uniform, intermediate_goal};
 use crate::settings::{Invalid, at_least_one, positive};
-use crate::task::Task;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeSet, HashMap};
 use std::io::{BufRead, Write};
@@ -227,11 +227,13 @@ fn rewrite_header(path: &Path, header: &Header) -> Result<(), LearnError> {
 }
 
 /// The samples of one search: every expanded node.
-fn samples_of(task: &Task, search: &Search, space: &ActionSpace) -> Vec<Sample> {
+fn samples_of(problem: &Problem, search: &Search, space: &ActionSpace) -> Vec<Sample> {
+    let task = &problem.task;
     let outcome = search.outcome();
     // Best reward of an evaluated sequence through each prefix, and the next mode it takes.
     let mut best: HashMap<&[Mode], (f64, usize)> = HashMap::new();
-    for (seq, r) in &outcome.evaluated {
+    for e in &outcome.evaluated {
+        let (seq, r) = (&e.sequence, &e.reward);
         for k in 0..seq.modes.len() {
             let next = space.index(&seq.modes[k]).unwrap_or(0);
             let e = best.entry(&seq.modes[..k]).or_insert((0.0, next));
@@ -240,7 +242,7 @@ fn samples_of(task: &Task, search: &Search, space: &ActionSpace) -> Vec<Sample> 
             }
         }
     }
-    let horizon = task.planner.mcts.goal_horizon;
+    let horizon = problem.settings().mcts.goal_horizon;
     search
         .expanded_nodes()
         .into_iter()
@@ -288,16 +290,17 @@ pub fn collect_task(
     guide: &dyn PolicyValue,
 ) -> Result<TaskRecord, LearnError> {
     let seed = settings.seed + index as u64;
-    let task = composite_task(&settings.scenario, settings.segments, seed)?;
+    let problem = composite_task(&settings.scenario, settings.segments, seed)?;
+    let task = &problem.task;
     let space = ActionSpace::new(task.fingers.len(), task.regions.len());
     let mcts = MctsSettings {
         budget: settings.budget,
         seed,
         threads: 1,
-        ..task.planner.mcts.clone()
+        ..problem.settings().mcts.clone()
     };
     let t0 = Instant::now();
-    let mut search = Search::new(&task, guide, mcts).with_exploration(Exploration::Softmax {
+    let mut search = Search::new(&problem, guide, mcts).with_exploration(Exploration::Softmax {
         temperature: settings.temperature,
     });
     while search.next_feasible().is_some() {}
@@ -307,11 +310,11 @@ pub fn collect_task(
         steps: task.trajectory.len(),
         fingers: task.fingers.len(),
         regions: task.regions.len(),
-        goal_horizon: task.planner.mcts.goal_horizon,
+        goal_horizon: problem.settings().mcts.goal_horizon,
         evaluations: search.outcome().evaluations,
         feasible: search.feasible_found(),
         time_s,
-        samples: samples_of(&task, &search, &space),
+        samples: samples_of(&problem, &search, &space),
     })
 }
 

@@ -11,7 +11,7 @@ pub mod tasks;
 pub mod train;
 
 pub use data::{CollectSettings, Dataset, Sample, TaskRecord, collect};
-pub use model::{Learned, Model};
+pub use model::{Learned, Model, load_guide};
 pub use net::NetConfig;
 pub use train::{EpochLog, TrainSettings, train};
 

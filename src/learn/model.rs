@@ -9,8 +9,8 @@ use super::features::{ActionSpace, goal_features};
 use super::infer::Compiled;
 use super::net::{Batch, Net, NetKind, Normalization, StateView, StoredTensor};
 use super::train::TrainSettings;
-use crate::plan::policy::{PolicyInput, PolicyValue};
-use crate::task::Task;
+use crate::plan::Problem;
+use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, Uniform};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -169,7 +169,8 @@ impl Model {
 
     /// Refuses a task the model was not trained for (another hand, object regions or goal
     /// horizon).
-    pub fn check_task(&self, task: &Task, path: &Path) -> Result<(), LearnError> {
+    pub fn check_task(&self, problem: &Problem, path: &Path) -> Result<(), LearnError> {
+        let task = &problem.task;
         let bad = |field: &str, model: usize, task_value: usize, what: &str| LearnError::Model {
             file: path.to_path_buf(),
             field: field.into(),
@@ -195,7 +196,7 @@ impl Model {
                 "regions",
             ));
         }
-        let h = task.planner.mcts.goal_horizon;
+        let h = problem.settings().mcts.goal_horizon;
         if i.goal_horizon != h {
             return Err(bad(
                 "info.goal_horizon",
@@ -276,11 +277,8 @@ impl Learned {
 }
 
 impl PolicyValue for Learned {
-    fn evaluate(&self, input: &PolicyInput) -> (Vec<f64>, f64) {
-        let uniform = || {
-            let k = input.legal.len().max(1) as f64;
-            (vec![1.0 / k; input.legal.len()], 0.0)
-        };
+    fn guide(&self, input: &PolicyInput) -> Guidance {
+        let uniform = || Uniform.guide(input);
         let (Some(modes), Some(legal)) = (
             self.space.indices(input.chosen),
             self.space.indices(input.legal.iter().copied()),
@@ -302,7 +300,10 @@ impl PolicyValue for Learned {
         let prior: Vec<f64> = legal.iter().map(|&a| prior[a as usize]).collect();
         let total: f64 = prior.iter().sum();
         if total.is_finite() && total > 0.0 {
-            (prior.iter().map(|x| x / total).collect(), value)
+            Guidance {
+                prior: prior.iter().map(|x| x / total).collect(),
+                value,
+            }
         } else {
             uniform()
         }
@@ -311,4 +312,14 @@ impl PolicyValue for Learned {
     fn name(&self) -> &str {
         &self.name
     }
+}
+
+/// Loads a model file as the learned guide of a search (named "trained"), refusing a model
+/// made for another hand, object or goal horizon than any of `problems`.
+pub fn load_guide(path: &Path, problems: &[&Problem]) -> Result<Learned, LearnError> {
+    let model = Model::load(path)?;
+    for p in problems {
+        model.check_task(p, path)?;
+    }
+    Learned::new(model, "trained")
 }

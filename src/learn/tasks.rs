@@ -2,8 +2,8 @@
 //! base scenario whose number of segments and goal seed are replaced.
 
 use crate::motion::Primitive;
+use crate::plan::Problem;
 use crate::scenario::{RandomMotionSpec, ScenarioError, ScenarioFile};
-use crate::task::Task;
 use std::path::Path;
 
 /// The base scenario of learning, relative to the repository root.
@@ -18,9 +18,9 @@ pub const COLLECT_SCENARIO: &str = "scenarios/learning/sc_collect.toml";
 /// ever in the training data.
 pub const TEST_SEED_BASE: u64 = 1_000_000;
 
-/// The task of `base` with its motion replaced by `segments` random SC segments drawn with
-/// `seed` (T = 48 · segments with the default timing), named `SC×{segments} seed {seed}`.
-pub fn composite_task(base: &Path, segments: usize, seed: u64) -> Result<Task, ScenarioError> {
+/// The planning problem of `base` with its motion replaced by `segments` random SC segments
+/// drawn with `seed` (T = 48 · segments with the default timing), named `SCx{segments}-{seed}`.
+pub fn composite_task(base: &Path, segments: usize, seed: u64) -> Result<Problem, ScenarioError> {
     let mut file = ScenarioFile::read(base)?;
     file.name = Some(format!("SCx{segments}-{seed}"));
     file.motion.segment.clear();
@@ -29,5 +29,5 @@ pub fn composite_task(base: &Path, segments: usize, seed: u64) -> Result<Task, S
         count: segments,
         seed,
     });
-    file.into_task(base)
+    Ok(file.into_scenario(base)?.problem)
 }

@@ -7,12 +7,14 @@
 //! reproducible for a given seed and thread count, and with one thread it is the plain
 //! sequential search.
 
-use crate::plan::contact_plan::{ContactPlan, evaluate};
+use crate::plan::Problem;
 use crate::plan::modes::{Mode, ModeRules};
-use crate::plan::policy::{PolicyInput, PolicyValue, intermediate_goal};
+use crate::plan::plan_file::ContactPlan;
+use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, intermediate_goal};
+use crate::plan::score::score_sequence;
 use crate::plan::sequence::ContactSequence;
+use crate::pool;
 use crate::settings::{Invalid, at_least_one, non_negative};
-use crate::task::Task;
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -41,13 +43,10 @@ pub struct MctsSettings {
     /// Nodes a rollout may visit while backtracking out of dead ends (default 10000).
     pub rollout_node_limit: usize,
     /// The first this many rollouts of a search take the likeliest action at every step (ties
-    /// broken at random), later ones draw each action from the prior (default 1). With the
-    /// untrained search's uniform prior both draw uniformly. On Table I with the shipped
-    /// model (and the ADMM's `stall_iterations = 10`), 1 instead of 0 took the trained
-    /// search's average evaluations at T = 96 from 2.10 to 1.00 and at T = 192 from 2.70 to
-    /// 1.45; greedy rollouts throughout lost T = 288 tasks (18/20 against 20/20): once the
-    /// likeliest completion fails, the search needs completions that differ before the last
-    /// few modes (see the README's Table I section).
+    /// broken at random), later ones draw each action from the prior (default 1): the learned
+    /// prior's first guess is usually right, but once it fails the search needs completions
+    /// that differ early, which only drawn rollouts give (measured in the README's Table I
+    /// section). With the untrained search's uniform prior both draw uniformly.
     pub greedy_rollouts: usize,
 }
 
@@ -165,7 +164,16 @@ pub struct SearchOutcome {
     /// Tree statistics.
     pub stats: SearchStats,
     /// Every evaluated sequence with its reward, in evaluation order.
-    pub evaluated: Vec<(ContactSequence, f64)>,
+    pub evaluated: Vec<EvaluatedSequence>,
+}
+
+/// A sequence the search evaluated.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvaluatedSequence {
+    /// The contact sequence.
+    pub sequence: ContactSequence,
+    /// Its reward (0 when infeasible).
+    pub reward: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -234,7 +242,7 @@ enum Job {
 
 /// The search over one task.
 pub struct Search<'a> {
-    task: &'a Task,
+    problem: &'a Problem,
     policy: &'a dyn PolicyValue,
     settings: MctsSettings,
     rules: ModeRules,
@@ -254,7 +262,7 @@ pub struct Search<'a> {
     /// Wall time of evaluations [s].
     eval_time: f64,
     /// Every evaluated sequence with its reward.
-    evaluated: Vec<(ContactSequence, f64)>,
+    evaluated: Vec<EvaluatedSequence>,
     /// Feasible plans found but not yet returned.
     queue: VecDeque<ContactPlan>,
     first_feasible: Option<ContactPlan>,
@@ -265,15 +273,15 @@ pub struct Search<'a> {
 }
 
 impl<'a> Search<'a> {
-    /// Prepares a search: the task's reachability table (solved on the task's first search,
-    /// every IK query once, then kept) and the rules.
-    pub fn new(task: &'a Task, policy: &'a dyn PolicyValue, settings: MctsSettings) -> Self {
+    /// Prepares a search: the problem's reachability table (solved on the problem's first
+    /// search, every IK query once, then kept) and the rules.
+    pub fn new(problem: &'a Problem, policy: &'a dyn PolicyValue, settings: MctsSettings) -> Self {
         let t0 = Instant::now();
-        let rules = ModeRules::new(task, task.reachability());
+        let rules = ModeRules::new(&problem.task, problem.reachability());
         let ik_time = t0.elapsed().as_secs_f64();
         let depth = rules.depth();
         Self {
-            task,
+            problem,
             policy,
             rng: ChaCha8Rng::seed_from_u64(settings.seed),
             exploration: Exploration::Greedy,
@@ -428,17 +436,21 @@ impl<'a> Search<'a> {
         }
     }
 
-    /// The policy's prior and value at a state with the given legal actions.
-    fn guide(&self, chosen: &[Mode], legal: &[usize]) -> (Vec<f64>, f64) {
+    /// The policy's prior and value (clamped to [0, 1]) at a state with the given legal
+    /// actions.
+    fn guide(&self, chosen: &[Mode], legal: &[usize]) -> Guidance {
         let modes: Vec<&Mode> = legal.iter().map(|&a| &self.rules.modes[a]).collect();
         let input = PolicyInput {
             chosen,
             legal: &modes,
-            goal: intermediate_goal(self.task, chosen.len(), self.settings.goal_horizon),
+            goal: intermediate_goal(&self.problem.task, chosen.len(), self.settings.goal_horizon),
             depth: self.rules.depth(),
         };
-        let (prior, value) = self.policy.evaluate(&input);
-        (prior, value.clamp(0.0, 1.0))
+        let g = self.policy.guide(&input);
+        Guidance {
+            value: g.value.clamp(0.0, 1.0),
+            ..g
+        }
     }
 
     /// Expands a non-terminal leaf; returns the network value, or `None` at a dead end.
@@ -455,7 +467,7 @@ impl<'a> Search<'a> {
             self.stats.dead_ends += 1;
             return None;
         }
-        let (prior, value) = self.guide(&chosen, &legal);
+        let Guidance { prior, value } = self.guide(&chosen, &legal);
         for (&a, &p) in legal.iter().zip(&prior) {
             self.nodes.push(Node {
                 parent: Some(node),
@@ -509,7 +521,7 @@ impl<'a> Search<'a> {
         if legal.is_empty() {
             return None;
         }
-        let (mut prior, _) = self.guide(&chosen, &legal);
+        let mut prior = self.guide(&chosen, &legal).prior;
         while !legal.is_empty() {
             let pick = self.draw_rollout_action(&prior, greedy);
             let a = legal.swap_remove(pick);
@@ -660,7 +672,10 @@ impl<'a> Search<'a> {
                         let plan = plans.next().expect("one plan per evaluation job");
                         let r = plan.evaluation.reward;
                         self.memo.insert(sequence.modes.clone(), r);
-                        self.evaluated.push((sequence.clone(), r));
+                        self.evaluated.push(EvaluatedSequence {
+                            sequence: sequence.clone(),
+                            reward: r,
+                        });
                         if plan.evaluation.feasible {
                             self.feasible += 1;
                             self.first_feasible.get_or_insert_with(|| plan.clone());
@@ -755,25 +770,15 @@ impl<'a> Search<'a> {
                 Job::Known(_) | Job::Pending { .. } => None,
             })
             .collect();
-        let task = self.task;
-        let run = |s: &ContactSequence| evaluate(task, s).expect("legal sequences fit the task");
-        if sequences.len() <= 1 {
-            return sequences.into_iter().map(run).collect();
-        }
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = sequences
-                .iter()
-                .map(|s| scope.spawn(move || run(s)))
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().expect("an evaluation thread panicked"))
-                .collect()
-        })
+        let problem = self.problem;
+        let run = |s: &&ContactSequence| {
+            score_sequence(problem, s).expect("legal sequences fit the task")
+        };
+        pool::map(&sequences, sequences.len(), run, |_, _| ())
     }
 }
 
-/// Plans a task: PVMCTS with `policy`, settings from the task unless overridden.
-pub fn plan(task: &Task, policy: &dyn PolicyValue, settings: &MctsSettings) -> SearchOutcome {
-    Search::new(task, policy, settings.clone()).run()
+/// Plans a problem: PVMCTS with `policy` and the search `settings`.
+pub fn plan(problem: &Problem, policy: &dyn PolicyValue, settings: &MctsSettings) -> SearchOutcome {
+    Search::new(problem, policy, settings.clone()).run()
 }

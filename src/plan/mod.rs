@@ -1,16 +1,18 @@
 //! Planning: kinematic reachability, the contact optimisation and the scoring of its solutions.
 
 pub mod admm;
-pub mod contact_plan;
 pub mod mcts;
 pub mod modes;
+pub mod plan_file;
 pub mod policy;
+pub mod problem;
 pub mod reach;
 pub mod score;
 pub mod sequence;
 
 use crate::settings::{Invalid, at_least_one, positive, within};
 use crate::world::IkSettings;
+pub use problem::Problem;
 use score::ScoreSettings;
 use serde::{Deserialize, Serialize};
 

@@ -28,11 +28,19 @@ pub struct PolicyInput<'a> {
     pub depth: usize,
 }
 
+/// What a guide says of a state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Guidance {
+    /// A prior over the legal actions, in their order (non-negative, summing to 1).
+    pub prior: Vec<f64>,
+    /// The value of the state, in [0, 1].
+    pub value: f64,
+}
+
 /// A policy-value function over contact modes.
 pub trait PolicyValue: Send + Sync {
-    /// A prior over `input.legal` (non-negative, summing to 1) and a value in [0, 1] of the
-    /// state `input.chosen`.
-    fn evaluate(&self, input: &PolicyInput) -> (Vec<f64>, f64);
+    /// The prior over `input.legal` and the value of the state `input.chosen`.
+    fn guide(&self, input: &PolicyInput) -> Guidance;
 
     /// A short name for reports.
     fn name(&self) -> &str;
@@ -43,9 +51,12 @@ pub trait PolicyValue: Send + Sync {
 pub struct Uniform;
 
 impl PolicyValue for Uniform {
-    fn evaluate(&self, input: &PolicyInput) -> (Vec<f64>, f64) {
+    fn guide(&self, input: &PolicyInput) -> Guidance {
         let k = input.legal.len().max(1) as f64;
-        (vec![1.0 / k; input.legal.len()], 0.0)
+        Guidance {
+            prior: vec![1.0 / k; input.legal.len()],
+            value: 0.0,
+        }
     }
 
     fn name(&self) -> &str {

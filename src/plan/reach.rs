@@ -34,8 +34,7 @@ pub struct Reachability {
 impl Reachability {
     /// Solves IK for every finger, step and region (the object at its desired pose, the tip
     /// one radius off the region centre), warm-starting each step from the previous posture.
-    pub fn compute(task: &Task) -> Self {
-        let ik = task.planner.ik_settings();
+    pub fn compute(task: &Task, ik: &IkSettings) -> Self {
         let steps = task.trajectory.len();
         let mut per_finger = Vec::new();
         for c in 0..task.fingers.len() {
@@ -44,7 +43,7 @@ impl Reachability {
             for (k, row) in table.iter_mut().enumerate() {
                 let mut q: Option<JointAngles> = None;
                 for t in 0..steps {
-                    let (err, hit, sol) = reach_once(task, c, k, t, q.as_ref(), &ik);
+                    let (err, hit, sol) = reach_once(task, c, k, t, q.as_ref(), ik);
                     q = Some(sol);
                     row.push((err, hit));
                 }

@@ -1,6 +1,19 @@
-//! Scoring a solution (SPEC §3): the score settings and the reward of a pose distance D.
+//! Scoring a contact sequence (SPEC §2, §3): solve the contact optimisation, integrate the
+//! object under the solved forces, and judge the pose distance D by its reward.
 
+use crate::dynamics::{PoseError, Wrench, integrate};
+use crate::plan::Problem;
+use crate::plan::admm::{self, AdmmSolution, AdmmStatus};
+use crate::plan::plan_file::{
+    ContactPlan, PLAN_FORMAT, PlanDesired, PlanEvaluation, PlanFinger, PlanGround, PlanObject,
+    PlanRegion, PlanResidual, PlanStep, quat, v3,
+};
+use crate::plan::sequence::{ContactSequence, SequenceError};
+use crate::task::Task;
+use crate::world::GRAVITY;
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
+use std::time::Instant;
 
 /// Settings of the score (SPEC §3 defaults).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,6 +45,228 @@ pub fn reward(distance: f64, threshold: f64) -> f64 {
         ((threshold - distance).exp() - 1.0) / (threshold.exp() - 1.0)
     } else {
         0.0
+    }
+}
+
+/// Solves the contact optimisation for `seq`, integrates the object under the solved forces
+/// and scores the result (SPEC §2, §3). A sequence that does not fit the task is an error; a
+/// sequence that fits but cannot work is a plan with `feasible = false` and reward 0. Feasible:
+/// a solution exists, the final D ≤ D_th (paper III-A-4), and the integrated motion stays within
+/// D_th of the desired one at every step.
+pub fn score_sequence(
+    problem: &Problem,
+    seq: &ContactSequence,
+) -> Result<ContactPlan, SequenceError> {
+    let task = &problem.task;
+    let settings = problem.settings();
+    seq.check(task)?;
+    let started = Instant::now();
+    let sol = admm::solve(task, seq, &settings.admm, None);
+    let admm_time_s = started.elapsed().as_secs_f64();
+    let solved = has_solution(sol.status, settings.score.require_balance);
+    let applied = applied_wrenches(task, seq, &sol);
+    let motion = integrated_motion(task, &applied.wrenches, &settings.score);
+    let threshold = settings.score.threshold;
+    let r = if solved && motion.path_distance <= threshold {
+        reward(motion.error.distance, threshold)
+    } else {
+        0.0
+    };
+    let evaluation = PlanEvaluation {
+        final_position: v3(&motion.last.translation.vector),
+        final_quaternion_wxyz: quat(&motion.last),
+        error_cm: motion.error.cm(),
+        error_deg: motion.error.deg(),
+        distance: motion.error.distance,
+        path_distance: motion.path_distance,
+        reward: r,
+        feasible: solved && r > 0.0,
+        admm_status: sol.status,
+        admm_iterations: sol.iterations,
+        admm_trace: sol.trace.clone(),
+        torque_residual: sol.torque_residual,
+        force_residual: sol.force_residual,
+        admm_time_s,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    };
+    Ok(plan_of(task, seq, applied.steps, evaluation))
+}
+
+/// Whether the optimiser left a solution to judge. Every status but a failed sub-problem leaves
+/// forces in their cones and locations in their regions, so the integrated motion is what
+/// those forces do and D judges it (paper III-A-4); a stall only means the torque residual
+/// stopped shrinking fast at the largest ρ. With `require_balance`, only a balanced torque
+/// counts.
+fn has_solution(status: AdmmStatus, require_balance: bool) -> bool {
+    match require_balance {
+        true => matches!(status, AdmmStatus::Converged | AdmmStatus::Feasible),
+        false => !matches!(
+            status,
+            AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
+        ),
+    }
+}
+
+/// The wrench a solution applies at every step (direct sums of the per-contact forces) and
+/// the plan-file steps that show it.
+struct Applied {
+    wrenches: Vec<Wrench>,
+    steps: Vec<PlanStep>,
+}
+
+fn applied_wrenches(task: &Task, seq: &ContactSequence, sol: &AdmmSolution) -> Applied {
+    let n = task.trajectory.len();
+    let mut applied = Applied {
+        wrenches: Vec::with_capacity(n),
+        steps: Vec::with_capacity(n),
+    };
+    for t in 0..n {
+        let mut total = Wrench::default();
+        let fingers = finger_contacts(task, seq, sol, t, &mut total);
+        let ground = ground_contacts(task, sol, t, &mut total);
+        let state = &task.trajectory.steps[t];
+        let (f_des, tau_des) = task.wrenches[t];
+        applied.steps.push(PlanStep {
+            desired: PlanDesired {
+                position: v3(&state.pose.translation.vector),
+                quaternion_wxyz: quat(&state.pose),
+                velocity: v3(&state.velocity),
+                angular_velocity: v3(&state.angular_velocity),
+                acceleration: v3(&state.acceleration),
+                angular_acceleration: v3(&state.angular_acceleration),
+            },
+            fingers,
+            ground,
+            residual: PlanResidual {
+                force: (total.force - f_des).norm(),
+                torque: (total.torque - tau_des).norm(),
+            },
+        });
+        applied.wrenches.push(total);
+    }
+    applied
+}
+
+/// The fingers' contacts at step `t`, their wrench added to `total`.
+fn finger_contacts(
+    task: &Task,
+    seq: &ContactSequence,
+    sol: &AdmmSolution,
+    t: usize,
+    total: &mut Wrench,
+) -> Vec<PlanFinger> {
+    let state = &task.trajectory.steps[t];
+    let rot = state.pose.rotation;
+    let d = task.trajectory.timing.mode_steps;
+    (0..task.fingers.len())
+        .map(|c| {
+            let f = sol.finger_forces[t][c];
+            let loc = sol.finger_locations[t][c];
+            if let Some(p) = loc {
+                total.force += f;
+                total.torque += (rot * p.coords).cross(&f);
+            }
+            PlanFinger {
+                region: seq.region_at(c, t, d),
+                location_object: loc.map(|p| v3(&p.coords)),
+                location_world: loc.map(|p| v3(&(state.pose * p).coords)),
+                force_world: v3(&f),
+            }
+        })
+        .collect()
+}
+
+/// The ground contacts at step `t`, their wrench added to `total`.
+fn ground_contacts(
+    task: &Task,
+    sol: &AdmmSolution,
+    t: usize,
+    total: &mut Wrench,
+) -> Vec<PlanGround> {
+    task.ground_contacts[t]
+        .iter()
+        .zip(&sol.ground_forces[t])
+        .map(|(g, f)| {
+            total.force += f;
+            total.torque += g.lever.cross(f);
+            PlanGround {
+                point_world: v3(&g.point.coords),
+                force_world: v3(f),
+                sliding: g.sliding.is_some(),
+            }
+        })
+        .collect()
+}
+
+/// The object integrated under the applied wrenches, against the desired motion.
+struct IntegratedMotion {
+    /// The final integrated pose.
+    last: Isometry3<f64>,
+    /// Its error against the desired final pose.
+    error: PoseError,
+    /// The largest D along the way: a solution whose torque residual stays large can still end
+    /// near the goal by chance.
+    path_distance: f64,
+}
+
+fn integrated_motion(task: &Task, wrenches: &[Wrench], score: &ScoreSettings) -> IntegratedMotion {
+    let traj = &task.trajectory;
+    let n = traj.len();
+    let poses = integrate(
+        &task.object,
+        &task.start,
+        &wrenches[..n - 1],
+        traj.timing.dt,
+    );
+    let last = poses[n - 1];
+    let path_distance = poses
+        .iter()
+        .zip(&traj.steps)
+        .map(|(p, s)| PoseError::between(p, &s.pose, score.beta).distance)
+        .fold(0.0, f64::max);
+    IntegratedMotion {
+        last,
+        error: PoseError::between(&last, &traj.final_pose(), score.beta),
+        path_distance,
+    }
+}
+
+/// The plan file of a scored sequence.
+fn plan_of(
+    task: &Task,
+    seq: &ContactSequence,
+    steps: Vec<PlanStep>,
+    evaluation: PlanEvaluation,
+) -> ContactPlan {
+    let o = &task.object;
+    ContactPlan {
+        format: PLAN_FORMAT.to_string(),
+        task: task.name.clone(),
+        dt: task.trajectory.timing.dt,
+        mode_steps: task.trajectory.timing.mode_steps,
+        object: PlanObject {
+            mass: o.mass,
+            inertia: std::array::from_fn(|i| std::array::from_fn(|j| o.inertia[(i, j)])),
+            size: v3(&o.size),
+            mu: o.mu,
+            mu_ground: task.ground.mu,
+            gravity: v3(&GRAVITY),
+        },
+        regions: task
+            .regions
+            .iter()
+            .map(|r| PlanRegion {
+                id: r.id,
+                name: r.face.name().to_string(),
+                center: v3(&r.center.coords),
+                normal: v3(&r.normal),
+                tangents: [v3(&r.tangents[0]), v3(&r.tangents[1])],
+                half_size: r.half_size,
+            })
+            .collect(),
+        sequence: seq.modes.clone(),
+        steps,
+        evaluation,
     }
 }
 

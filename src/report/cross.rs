@@ -1,51 +1,8 @@
-//! The cross-backend report: each task's plan (the one kept by the simulation-in-the-loop run
-//! on Rapier) executed on every backend, pose errors and speeds side by side.
+//! The cross-backend report: the runs of [`crate::experiment::cross`] side by side.
 
-use crate::plan::policy::PolicyValue;
-use crate::sim::Backend;
-use crate::suite::{RunError, execute_plan, run_task};
-use crate::task::Task;
+use crate::experiment::ErrorPair;
+use crate::experiment::cross::CrossRow;
 use std::fmt::Write;
-use std::path::Path;
-
-/// One task on one backend.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CrossRow {
-    /// Task name.
-    pub task: String,
-    /// The plan's contact sequence.
-    pub sequence: String,
-    /// Simulated final error [cm, deg] per backend, in `Backend::ALL` order.
-    pub errors: Vec<(Backend, [f64; 2], f64)>,
-}
-
-/// Plans `task` (in the loop on Rapier) and executes the kept plan on each of `backends`;
-/// returns the errors and simulation speed [steps/s] per backend.
-pub fn compare_task(
-    task: &Task,
-    scenario: &Path,
-    policy: &dyn PolicyValue,
-    backends: &[Backend],
-) -> Result<Option<CrossRow>, RunError> {
-    let out = run_task(task, scenario, policy, Backend::Rapier, None)?;
-    let Some(plan) = out.plan else {
-        return Ok(None);
-    };
-    let mut errors = Vec::new();
-    for &b in backends {
-        let e = execute_plan(task, &plan, b, None)?;
-        errors.push((
-            b,
-            [e.error_cm, e.error_deg],
-            e.sim_steps as f64 / e.wall_time_s.max(1e-9),
-        ));
-    }
-    Ok(Some(CrossRow {
-        task: task.name.clone(),
-        sequence: plan.contact_sequence().to_text(),
-        errors,
-    }))
-}
 
 /// The Markdown table; rows whose backends differ by more than 1 cm or 5° are marked.
 pub fn markdown(rows: &[CrossRow], command: &str) -> String {
@@ -64,7 +21,7 @@ pub fn markdown(rows: &[CrossRow], command: &str) -> String {
     let _ = writeln!(s, "Regenerate: `{command}`\n");
     let names: Vec<String> = rows
         .first()
-        .map(|r| r.errors.iter().map(|(b, _, _)| format!("{b:?}")).collect())
+        .map(|r| r.runs.iter().map(|b| format!("{:?}", b.backend)).collect())
         .unwrap_or_default();
     let _ = write!(s, "| task | plan |");
     for n in &names {
@@ -74,14 +31,18 @@ pub fn markdown(rows: &[CrossRow], command: &str) -> String {
     let _ = writeln!(s, "|---|---|{}---|", "---|---|".repeat(names.len()));
     for r in rows {
         let _ = write!(s, "| {} | {} |", r.task, r.sequence);
-        for (_, e, speed) in &r.errors {
-            let _ = write!(s, " {:.2}, {:.2} | {:.0} |", e[0], e[1], speed);
+        for b in &r.runs {
+            let _ = write!(
+                s,
+                " {:.2}, {:.2} | {:.0} |",
+                b.error.cm, b.error.deg, b.steps_per_s
+            );
         }
-        let spread = |i: usize| {
-            let v: Vec<f64> = r.errors.iter().map(|(_, e, _)| e[i]).collect();
+        let spread = |of: fn(&ErrorPair) -> f64| {
+            let v: Vec<f64> = r.runs.iter().map(|b| of(&b.error)).collect();
             v.iter().copied().fold(f64::MIN, f64::max) - v.iter().copied().fold(f64::MAX, f64::min)
         };
-        let differ = spread(0) > 1.0 || spread(1) > 5.0;
+        let differ = spread(|e| e.cm) > 1.0 || spread(|e| e.deg) > 5.0;
         let _ = writeln!(s, " {} |", if differ { "yes" } else { "no" });
     }
     s

@@ -3,6 +3,7 @@
 
 use crate::suite::TaskResult;
 use plotters::coord::Shift;
+use plotters::drawing::DrawingAreaErrorKind;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -33,7 +34,7 @@ fn bars<DB: DrawingBackend>(
     names: &[String],
     values: &[f64],
     color: RGBColor,
-) -> Result<(), String> {
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let finite: Vec<f64> = values
         .iter()
         .map(|v| if v.is_finite() { *v } else { 0.0 })
@@ -45,8 +46,7 @@ fn bars<DB: DrawingBackend>(
         .margin(8)
         .x_label_area_size(24)
         .y_label_area_size(52)
-        .build_cartesian_2d((0..n.saturating_sub(1)).into_segmented(), 0.0..top)
-        .map_err(|e| e.to_string())?;
+        .build_cartesian_2d((0..n.saturating_sub(1)).into_segmented(), 0.0..top)?;
     chart
         .configure_mesh()
         .disable_x_mesh()
@@ -56,39 +56,44 @@ fn bars<DB: DrawingBackend>(
             _ => String::new(),
         })
         .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(
-            Histogram::vertical(&chart)
-                .style(color.filled())
-                .margin(12)
-                .data(finite.iter().enumerate().map(|(i, v)| (i, *v))),
-        )
-        .map_err(|e| e.to_string())?;
+        .draw()?;
+    chart.draw_series(
+        Histogram::vertical(&chart)
+            .style(color.filled())
+            .margin(12)
+            .data(finite.iter().enumerate().map(|(i, v)| (i, *v))),
+    )?;
     Ok(())
 }
 
+/// One bar chart of a figure.
+struct Panel {
+    title: &'static str,
+    values: Vec<f64>,
+    color: RGBColor,
+}
+
+/// A figure of `panels` in `cols` columns, one bar per task, written to `file`.
 fn draw(
     file: &Path,
     size: (u32, u32),
-    panels: &[(&str, Vec<f64>, RGBColor)],
+    panels: &[Panel],
     names: &[String],
     cols: usize,
 ) -> Result<PathBuf, PlotError> {
     register_font();
-    let err = |message: String| PlotError {
+    let err = |e: &dyn std::fmt::Display| PlotError {
         file: file.to_path_buf(),
-        message,
+        message: e.to_string(),
     };
     let root = BitMapBackend::new(file, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    root.fill(&WHITE).map_err(|e| err(&e))?;
     let rows = panels.len().div_ceil(cols);
     let areas = root.split_evenly((rows, cols));
-    for ((title, values, color), area) in panels.iter().zip(&areas) {
-        bars(area, title, names, values, *color).map_err(err)?;
+    for (p, area) in panels.iter().zip(&areas) {
+        bars(area, p.title, names, &p.values, p.color).map_err(|e| err(&e))?;
     }
-    root.present().map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(&e))?;
     Ok(file.to_path_buf())
 }
 
@@ -99,23 +104,28 @@ pub fn suite_plots(results: &[TaskResult], dir: &Path) -> Result<Vec<PathBuf>, P
     let blue = RGBColor(60, 120, 220);
     let orange = RGBColor(230, 130, 40);
     let green = RGBColor(60, 170, 90);
+    let panel = |title, values, color| Panel {
+        title,
+        values,
+        color,
+    };
     Ok(vec![
         draw(
             &dir.join("pose_error.png"),
             (1000, 640),
             &[
-                (
+                panel(
                     "plan: position error [cm]",
                     pick(&|r| r.plan_error[0]),
                     blue,
                 ),
-                (
+                panel(
                     "simulation: position error [cm]",
                     pick(&|r| r.sim_error[0]),
                     orange,
                 ),
-                ("plan: angle error [deg]", pick(&|r| r.plan_error[1]), blue),
-                (
+                panel("plan: angle error [deg]", pick(&|r| r.plan_error[1]), blue),
+                panel(
                     "simulation: angle error [deg]",
                     pick(&|r| r.sim_error[1]),
                     orange,
@@ -127,7 +137,7 @@ pub fn suite_plots(results: &[TaskResult], dir: &Path) -> Result<Vec<PathBuf>, P
         draw(
             &dir.join("evaluations.png"),
             (700, 360),
-            &[(
+            &[panel(
                 "evaluations to the first feasible plan",
                 pick(&|r| r.evaluations as f64),
                 green,
@@ -139,8 +149,8 @@ pub fn suite_plots(results: &[TaskResult], dir: &Path) -> Result<Vec<PathBuf>, P
             &dir.join("time.png"),
             (1000, 360),
             &[
-                ("planning time [s]", pick(&|r| r.plan_time_s), blue),
-                ("execution wall time [s]", pick(&|r| r.sim_time_s), orange),
+                panel("planning time [s]", pick(&|r| r.plan_time_s), blue),
+                panel("execution wall time [s]", pick(&|r| r.sim_time_s), orange),
             ],
             &names,
             2,

@@ -1,153 +1,9 @@
-//! Paper Table III reproduced: every primitive of a suite planned with several seeds by the
-//! untrained search, next to the paper's numbers.
+//! Paper Table III rendered: the runs of [`crate::experiment::table3`] next to the paper's
+//! numbers.
 
-use super::paper::PaperTables;
-use crate::plan::mcts::{MctsSettings, SearchStatus, plan};
-use crate::plan::policy::PolicyValue;
-use crate::task::Task;
-use serde::Serialize;
+use super::paper::{PaperTables, Table3Row};
+use crate::experiment::{Constraints, Run, Summary};
 use std::fmt::Write;
-
-/// Which optimiser constraints a run used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Constraints {
-    /// The paper's problem: exact friction cones, no floor on ground normal forces.
-    Paper,
-    /// The scenario's own settings (dexplan's defaults: friction margin 0.3, 1 N ground
-    /// floor, chosen for executable plans; see `reports/executability.md`).
-    Scenario,
-}
-
-impl Constraints {
-    /// Both, in report order.
-    pub const ALL: [Constraints; 2] = [Constraints::Paper, Constraints::Scenario];
-
-    /// The task with these constraints.
-    pub fn apply(self, task: &Task) -> Task {
-        let mut t = task.clone();
-        if self == Constraints::Paper {
-            t.planner.admm.friction_margin = 0.0;
-            t.planner.admm.min_ground_normal = 0.0;
-        }
-        t
-    }
-
-    /// A heading for the report.
-    pub fn label(self) -> &'static str {
-        match self {
-            Constraints::Paper => {
-                "The paper's problem (exact friction cones, no floor on ground normal forces)"
-            }
-            Constraints::Scenario => {
-                "dexplan's defaults (cones narrowed by 30 %, ground normal forces ≥ 1 N)"
-            }
-        }
-    }
-}
-
-/// One planning run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Run {
-    /// Constraints the optimiser used.
-    pub constraints: Constraints,
-    /// Task name.
-    pub task: String,
-    /// Seed.
-    pub seed: u64,
-    /// How the search ended.
-    pub status: SearchStatus,
-    /// Evaluations used.
-    pub evaluations: usize,
-    /// Wall time of the search [s].
-    pub time_s: f64,
-    /// Position error of the plan found [cm].
-    pub error_cm: f64,
-    /// Angle error of the plan found [deg].
-    pub error_deg: f64,
-}
-
-/// Plans `task` under `constraints` with seeds 0..seeds.
-pub fn run_seeds(
-    task: &Task,
-    constraints: Constraints,
-    policy: &dyn PolicyValue,
-    seeds: u64,
-) -> Vec<Run> {
-    let task = &constraints.apply(task);
-    let base = &task.planner.mcts;
-    (0..seeds)
-        .map(|seed| {
-            let settings = MctsSettings {
-                seed,
-                ..base.clone()
-            };
-            let o = plan(task, policy, &settings);
-            let (error_cm, error_deg) = o.plan.as_ref().map_or((f64::NAN, f64::NAN), |p| {
-                (p.evaluation.error_cm, p.evaluation.error_deg)
-            });
-            Run {
-                constraints,
-                task: task.name.clone(),
-                seed,
-                status: o.status,
-                evaluations: o.evaluations,
-                time_s: o.times.total,
-                error_cm,
-                error_deg,
-            }
-        })
-        .collect()
-}
-
-/// Aggregates of one task's runs (errors over successful runs only, as in the paper).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Summary {
-    /// Successful runs.
-    pub success: usize,
-    /// Runs.
-    pub runs: usize,
-    /// Average and worst evaluations.
-    pub evals: (f64, usize),
-    /// Average and worst time [s].
-    pub time: (f64, f64),
-    /// Average error [cm, deg].
-    pub error_avg: (f64, f64),
-    /// Worst error [cm, deg].
-    pub error_worst: (f64, f64),
-}
-
-impl Summary {
-    /// Summarises runs of one task.
-    pub fn of(runs: &[Run]) -> Self {
-        let ok: Vec<&Run> = runs
-            .iter()
-            .filter(|r| r.status == SearchStatus::Found)
-            .collect();
-        let n = runs.len().max(1) as f64;
-        let m = ok.len().max(1) as f64;
-        Self {
-            success: ok.len(),
-            runs: runs.len(),
-            evals: (
-                runs.iter().map(|r| r.evaluations as f64).sum::<f64>() / n,
-                runs.iter().map(|r| r.evaluations).max().unwrap_or(0),
-            ),
-            time: (
-                runs.iter().map(|r| r.time_s).sum::<f64>() / n,
-                runs.iter().map(|r| r.time_s).fold(0.0, f64::max),
-            ),
-            error_avg: (
-                ok.iter().map(|r| r.error_cm).sum::<f64>() / m,
-                ok.iter().map(|r| r.error_deg).sum::<f64>() / m,
-            ),
-            error_worst: (
-                ok.iter().map(|r| r.error_cm).fold(0.0, f64::max),
-                ok.iter().map(|r| r.error_deg).fold(0.0, f64::max),
-            ),
-        }
-    }
-}
 
 /// The Markdown report: one table per constraint setting, rows by task in first-seen order.
 pub fn markdown(runs: &[Run], seeds: u64, command: &str) -> String {
@@ -176,54 +32,64 @@ pub fn markdown(runs: &[Run], seeds: u64, command: &str) -> String {
         if mine.is_empty() {
             continue;
         }
-        let mut tasks: Vec<&str> = Vec::new();
-        for r in &mine {
-            if !tasks.contains(&r.task.as_str()) {
-                tasks.push(&r.task);
-            }
-        }
         let _ = writeln!(s, "## {}\n", constraints.label());
         let _ = writeln!(
             s,
             "| task | success | evals avg / worst | paper | time avg / worst [s] | paper [s] | speed-up (avg) | error avg [cm, °] | paper | error worst [cm, °] | paper |"
         );
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
-        for t in tasks {
+        for task in first_seen(mine.iter().map(|r| r.task.as_str())) {
             let these: Vec<Run> = mine
                 .iter()
-                .filter(|r| r.task == t)
+                .filter(|r| r.task == task)
                 .map(|r| (*r).clone())
                 .collect();
-            let m = Summary::of(&these);
-            let p = paper.table3.get(t);
-            let na = || "–".to_string();
             let _ = writeln!(
                 s,
-                "| {t} | {}/{} | {:.1} / {} | {} | {:.3} / {:.3} | {} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} |",
-                m.success,
-                m.runs,
-                m.evals.0,
-                m.evals.1,
-                p.map_or_else(na, |p| format!("{} / {}", p.evals_avg, p.evals_worst)),
-                m.time.0,
-                m.time.1,
-                p.map_or_else(na, |p| format!("{:.2} / {:.2}", p.time_avg, p.time_worst)),
-                p.map_or_else(na, |p| format!("{:.0}×", p.time_avg / m.time.0.max(1e-9))),
-                m.error_avg.0,
-                m.error_avg.1,
-                p.map_or_else(na, |p| format!(
-                    "{:.2}, {:.2}",
-                    p.error_avg[0], p.error_avg[1]
-                )),
-                m.error_worst.0,
-                m.error_worst.1,
-                p.map_or_else(na, |p| format!(
-                    "{:.2}, {:.2}",
-                    p.error_worst[0], p.error_worst[1]
-                )),
+                "{}",
+                row(task, &Summary::of(&these), paper.table3.get(task))
             );
         }
         let _ = writeln!(s);
     }
     s
+}
+
+/// The distinct names in the order they first appear.
+pub(crate) fn first_seen<'a>(names: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut out: Vec<&str> = Vec::new();
+    for n in names {
+        if !out.contains(&n) {
+            out.push(n);
+        }
+    }
+    out
+}
+
+/// One task's row.
+fn row(task: &str, m: &Summary, p: Option<&Table3Row>) -> String {
+    let na = || "–".to_string();
+    format!(
+        "| {task} | {}/{} | {:.1} / {} | {} | {:.3} / {:.3} | {} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} |",
+        m.success,
+        m.runs,
+        m.evals_avg,
+        m.evals_worst,
+        p.map_or_else(na, |p| format!("{} / {}", p.evals_avg, p.evals_worst)),
+        m.time_avg,
+        m.time_worst,
+        p.map_or_else(na, |p| format!("{:.2} / {:.2}", p.time_avg, p.time_worst)),
+        p.map_or_else(na, |p| format!("{:.0}×", p.time_avg / m.time_avg.max(1e-9))),
+        m.error_avg.cm,
+        m.error_avg.deg,
+        p.map_or_else(na, |p| pair(p.error_avg)),
+        m.error_worst.cm,
+        m.error_worst.deg,
+        p.map_or_else(na, |p| pair(p.error_worst)),
+    )
+}
+
+/// A paper error pair, as the report prints it.
+pub(crate) fn pair(e: [f64; 2]) -> String {
+    format!("{:.2}, {:.2}", e[0], e[1])
 }

@@ -10,7 +10,32 @@ pub use schema::{
 };
 pub use suite::Suite;
 
+use crate::plan::Problem;
+use crate::sim::SimSettings;
+use crate::task::Task;
 use std::path::{Path, PathBuf};
+
+/// A validated scenario: the planning problem (task and planner settings) and the settings of
+/// its simulated execution (which the planner never reads).
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The task with the planner's settings.
+    pub problem: Problem,
+    /// Simulation and execution settings.
+    pub sim: SimSettings,
+}
+
+impl Scenario {
+    /// Reads, validates and builds a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        ScenarioFile::read(path)?.into_scenario(path)
+    }
+
+    /// The task.
+    pub fn task(&self) -> &Task {
+        &self.problem.task
+    }
+}
 
 /// Why a scenario or suite file was refused.
 #[derive(Debug, thiserror::Error)]

@@ -1,11 +1,11 @@
-//! The scenario TOML schema with its defaults, and its validation into a [`Task`].
+//! The scenario TOML schema with its defaults, and its validation into a [`Scenario`].
 
-use super::{ScenarioError, read_toml};
+use super::{Scenario, ScenarioError, read_toml};
 use crate::motion::{Goal, Primitive, Timing, Trajectory};
-use crate::plan::PlannerSettings;
+use crate::plan::{PlannerSettings, Problem};
 use crate::settings::Invalid;
 use crate::sim::SimSettings;
-use crate::task::Task;
+use crate::task::{Task, TaskParts};
 use crate::world::urdf::{BUILTIN_FINGER_NAME, UrdfModel};
 use crate::world::{BoxObject, Face, Finger, Ground, Region, solid_box_inertia};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
@@ -218,7 +218,7 @@ pub struct RandomMotionSpec {
 }
 
 /// Checks that every number is finite and passes `ok`, naming `field` otherwise.
-fn check(
+fn require_each(
     file: &Path,
     field: &str,
     values: &[f64],
@@ -240,242 +240,44 @@ fn check(
     Ok(())
 }
 
+/// Any finite number.
+fn finite(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
+    require_each(file, field, values, |_| true, "")
+}
+
+/// Finite numbers above zero.
+fn positive(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
+    require_each(file, field, values, |v| v > 0.0, "must be positive")
+}
+
+/// Finite numbers not below zero.
+fn non_negative(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
+    require_each(file, field, values, |v| v >= 0.0, "must not be negative")
+}
+
 impl ScenarioFile {
     /// Reads a scenario file (without validating it).
     pub fn read(path: &Path) -> Result<Self, ScenarioError> {
         read_toml(path)
     }
 
-    /// Validates the scenario and builds its task; `path` names the file in errors and
-    /// anchors relative model paths.
-    pub fn into_task(self, path: &Path) -> Result<Task, ScenarioError> {
-        let f = path;
-        let any = |_: f64| true;
-        // Object.
-        let o = &self.object;
-        check(
-            f,
-            "object.size_m",
-            &o.size_m,
-            |v| v > 0.0,
-            "must be positive",
-        )?;
-        check(
-            f,
-            "object.mass_kg",
-            &[o.mass_kg],
-            |v| v > 0.0,
-            "must be positive",
-        )?;
-        check(
-            f,
-            "object.mu",
-            &[o.mu],
-            |v| v >= 0.0,
-            "must not be negative",
-        )?;
-        check(
-            f,
-            "object.start_rotation_deg",
-            &o.start_rotation_deg,
-            any,
-            "",
-        )?;
-        let size = Vector3::from(o.size_m);
-        let inertia = match o.inertia_kgm2 {
-            None => solid_box_inertia(&size, o.mass_kg),
-            Some(rows) => {
-                check(f, "object.inertia_kgm2", rows.as_flattened(), any, "")?;
-                let m = Matrix3::from_fn(|r, c| rows[r][c]);
-                if (m - m.transpose()).norm() > 1e-12 * m.norm() {
-                    return Err(ScenarioError::invalid(
-                        f,
-                        "object.inertia_kgm2",
-                        "not symmetric",
-                    ));
-                }
-                if m.symmetric_eigenvalues().min() <= 0.0 {
-                    return Err(ScenarioError::invalid(
-                        f,
-                        "object.inertia_kgm2",
-                        "not positive definite",
-                    ));
-                }
-                m
-            }
-        };
-        let object = BoxObject {
-            size,
-            mass: o.mass_kg,
-            inertia,
-            mu: o.mu,
-        };
-        // Ground.
-        let g = &self.ground;
-        check(f, "ground.height_m", &[g.height_m], any, "")?;
-        check(
-            f,
-            "ground.mu",
-            &[g.mu],
-            |v| v >= 0.0,
-            "must not be negative",
-        )?;
-        check(
-            f,
-            "ground.contact_tolerance_m",
-            &[g.contact_tolerance_m],
-            |v| v > 0.0,
-            "must be positive",
-        )?;
-        let ground = Ground {
-            height: g.height_m,
-            mu: g.mu,
-            tolerance: g.contact_tolerance_m,
-        };
-        // Start pose.
-        let rot = UnitQuaternion::from_scaled_axis(
-            Vector3::from(o.start_rotation_deg).map(f64::to_radians),
-        );
-        let start_p = match o.start_position_m {
-            Some(p) => {
-                check(f, "object.start_position_m", &p, any, "")?;
-                Vector3::from(p)
-            }
-            None => {
-                let lowest = object
-                    .vertices()
-                    .iter()
-                    .map(|v| (rot * v).z)
-                    .fold(f64::INFINITY, f64::min);
-                Vector3::new(0.0, 0.0, ground.height - lowest)
-            }
-        };
-        let start = Isometry3::from_parts(Translation3::from(start_p), rot);
-        if lowest_vertex(&object, &start) < ground.height - 1e-9 {
-            return Err(ScenarioError::invalid(
-                f,
-                "object.start_position_m",
-                "puts the object through the ground",
-            ));
-        }
-        // Regions.
-        let r = &self.regions;
-        check(
-            f,
-            "regions.half_size_m",
-            &r.half_size_m,
-            |v| v > 0.0,
-            "must be positive",
-        )?;
-        if r.faces.is_empty() {
-            return Err(ScenarioError::invalid(f, "regions.faces", "lists no face"));
-        }
-        let mut regions = Vec::new();
-        for (i, &face) in r.faces.iter().enumerate() {
-            if r.faces[..i].contains(&face) {
-                return Err(ScenarioError::invalid(
-                    f,
-                    format!("regions.faces[{i}]"),
-                    format!("face {} is listed twice", face.name()),
-                ));
-            }
-            let ext = face.half_extent(&object);
-            for (half, ext) in r.half_size_m.iter().zip(ext) {
-                if *half > ext + 1e-12 {
-                    return Err(ScenarioError::invalid(
-                        f,
-                        "regions.half_size_m",
-                        format!(
-                            "half size {} m is larger than face {} (half extent {} m)",
-                            half,
-                            face.name(),
-                            ext
-                        ),
-                    ));
-                }
-            }
-            regions.push(Region::on_face(i + 1, face, &object, r.half_size_m));
-        }
-        // Fingers.
-        let fs = &self.fingers;
-        let (model, model_name) = match &fs.model {
-            None => (
-                UrdfModel::builtin_finger(),
-                PathBuf::from(BUILTIN_FINGER_NAME),
-            ),
-            Some(rel) => {
-                let full = path.parent().unwrap_or(Path::new(".")).join(rel);
-                let m = UrdfModel::from_file(&full).map_err(|source| ScenarioError::Model {
-                    file: f.to_path_buf(),
-                    source,
-                })?;
-                (m, full)
-            }
-        };
-        if let Some(radius) = fs.tip_radius_m {
-            check(
-                f,
-                "fingers.tip_radius_m",
-                &[radius],
-                |v| v > 0.0,
-                "must be positive",
-            )?;
-        }
-        if fs.base.is_empty() {
-            return Err(ScenarioError::invalid(f, "fingers.base", "lists no finger"));
-        }
-        let mut fingers = Vec::new();
-        for (i, b) in fs.base.iter().enumerate() {
-            let field = format!("fingers.base[{i}]");
-            check(f, &format!("{field}.position_m"), &b.position_m, any, "")?;
-            check(f, &format!("{field}.yaw_deg"), &[b.yaw_deg], any, "")?;
-            let base = Isometry3::from_parts(
-                Translation3::from(Vector3::from(b.position_m)),
-                UnitQuaternion::from_scaled_axis(Vector3::z() * b.yaw_deg.to_radians()),
-            );
-            let finger = Finger::new(model.clone(), base, fs.tip_radius_m, &model_name).map_err(
-                |source| ScenarioError::Model {
-                    file: f.to_path_buf(),
-                    source,
-                },
-            )?;
-            fingers.push(finger);
-        }
-        // Motion.
-        let (trajectory, goals) = self.motion.build(f, &start, &object)?;
-        for (k, s) in trajectory.steps.iter().enumerate() {
-            if lowest_vertex(&object, &s.pose) < ground.height - 1e-6 {
-                let seg = k / trajectory.timing.segment_steps();
-                let field = if self.motion.random.is_some() {
-                    "motion.random".to_string()
-                } else {
-                    format!("motion.segment[{seg}]")
-                };
-                return Err(ScenarioError::invalid(
-                    f,
-                    field,
-                    format!(
-                        "the goal puts the object through the ground at step {k} (t = {:.1} s)",
-                        k as f64 * trajectory.timing.dt
-                    ),
-                ));
-            }
-        }
-        // Simulation.
-        self.sim.validate().map_err(|Invalid { field, reason }| {
-            ScenarioError::invalid(f, format!("sim.{field}"), reason)
-        })?;
-        // Planner.
-        self.planner
-            .validate()
-            .map_err(|Invalid { field, reason }| {
-                ScenarioError::invalid(f, format!("planner.{field}"), reason)
-            })?;
+    /// Validates the scenario and builds its task and settings; `path` names the file in
+    /// errors and anchors relative model paths.
+    pub fn into_scenario(self, path: &Path) -> Result<Scenario, ScenarioError> {
+        let object = self.object.build(path)?;
+        let ground = self.ground.build(path)?;
+        let start = self.object.start_pose(path, &object, &ground)?;
+        let regions = self.regions.build(path, &object)?;
+        let fingers = self.fingers.build(path)?;
+        let (trajectory, goals) = self.motion.build(path, &start, &object)?;
+        self.motion
+            .check_above_ground(path, &trajectory, &object, &ground)?;
+        self.check_settings(path)?;
         let name = self.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map_or("task".into(), |s| s.to_string_lossy().into_owned())
         });
-        Ok(Task::new(crate::task::TaskParts {
+        let task = Task::new(TaskParts {
             name,
             description: self.description,
             object,
@@ -485,9 +287,185 @@ impl ScenarioFile {
             fingers,
             trajectory,
             goals,
-            planner: self.planner,
+        });
+        Ok(Scenario {
+            problem: Problem::new(task, self.planner),
             sim: self.sim,
-        }))
+        })
+    }
+
+    /// The `[sim]` and `[planner]` tables.
+    fn check_settings(&self, f: &Path) -> Result<(), ScenarioError> {
+        self.sim.validate().map_err(|Invalid { field, reason }| {
+            ScenarioError::invalid(f, format!("sim.{field}"), reason)
+        })?;
+        self.planner
+            .validate()
+            .map_err(|Invalid { field, reason }| {
+                ScenarioError::invalid(f, format!("planner.{field}"), reason)
+            })
+    }
+}
+
+impl ObjectSpec {
+    /// The box, with its inertia from the box unless one is given.
+    fn build(&self, f: &Path) -> Result<BoxObject, ScenarioError> {
+        positive(f, "object.size_m", &self.size_m)?;
+        positive(f, "object.mass_kg", &[self.mass_kg])?;
+        non_negative(f, "object.mu", &[self.mu])?;
+        finite(f, "object.start_rotation_deg", &self.start_rotation_deg)?;
+        let size = Vector3::from(self.size_m);
+        let inertia = match self.inertia_kgm2 {
+            None => solid_box_inertia(&size, self.mass_kg),
+            Some(rows) => given_inertia(f, &rows)?,
+        };
+        Ok(BoxObject {
+            size,
+            mass: self.mass_kg,
+            inertia,
+            mu: self.mu,
+        })
+    }
+
+    /// The start pose: as given, or resting on the ground at the origin.
+    fn start_pose(
+        &self,
+        f: &Path,
+        object: &BoxObject,
+        ground: &Ground,
+    ) -> Result<Isometry3<f64>, ScenarioError> {
+        let rot = UnitQuaternion::from_scaled_axis(
+            Vector3::from(self.start_rotation_deg).map(f64::to_radians),
+        );
+        let position = match self.start_position_m {
+            Some(p) => {
+                finite(f, "object.start_position_m", &p)?;
+                Vector3::from(p)
+            }
+            None => {
+                let resting = Isometry3::from_parts(Translation3::identity(), rot);
+                Vector3::new(0.0, 0.0, ground.height - lowest_vertex(object, &resting))
+            }
+        };
+        let start = Isometry3::from_parts(Translation3::from(position), rot);
+        if lowest_vertex(object, &start) < ground.height - 1e-9 {
+            return Err(ScenarioError::invalid(
+                f,
+                "object.start_position_m",
+                "puts the object through the ground",
+            ));
+        }
+        Ok(start)
+    }
+}
+
+/// A given inertia matrix: finite, symmetric and positive definite.
+fn given_inertia(f: &Path, rows: &[[f64; 3]; 3]) -> Result<Matrix3<f64>, ScenarioError> {
+    let field = "object.inertia_kgm2";
+    finite(f, field, rows.as_flattened())?;
+    let m = Matrix3::from_fn(|r, c| rows[r][c]);
+    if (m - m.transpose()).norm() > 1e-12 * m.norm() {
+        return Err(ScenarioError::invalid(f, field, "not symmetric"));
+    }
+    if m.symmetric_eigenvalues().min() <= 0.0 {
+        return Err(ScenarioError::invalid(f, field, "not positive definite"));
+    }
+    Ok(m)
+}
+
+impl GroundSpec {
+    /// The ground plane.
+    fn build(&self, f: &Path) -> Result<Ground, ScenarioError> {
+        finite(f, "ground.height_m", &[self.height_m])?;
+        non_negative(f, "ground.mu", &[self.mu])?;
+        positive(f, "ground.contact_tolerance_m", &[self.contact_tolerance_m])?;
+        Ok(Ground {
+            height: self.height_m,
+            mu: self.mu,
+            tolerance: self.contact_tolerance_m,
+        })
+    }
+}
+
+impl RegionsSpec {
+    /// One region per listed face, numbered from 1, each fitting on its face.
+    fn build(&self, f: &Path, object: &BoxObject) -> Result<Vec<Region>, ScenarioError> {
+        positive(f, "regions.half_size_m", &self.half_size_m)?;
+        if self.faces.is_empty() {
+            return Err(ScenarioError::invalid(f, "regions.faces", "lists no face"));
+        }
+        let mut regions = Vec::new();
+        for (i, &face) in self.faces.iter().enumerate() {
+            if self.faces[..i].contains(&face) {
+                return Err(ScenarioError::invalid(
+                    f,
+                    format!("regions.faces[{i}]"),
+                    format!("face {} is listed twice", face.name()),
+                ));
+            }
+            self.check_fits(f, face, object)?;
+            regions.push(Region::on_face(i + 1, face, object, self.half_size_m));
+        }
+        Ok(regions)
+    }
+
+    /// The region's half sizes are within the face's half extents.
+    fn check_fits(&self, f: &Path, face: Face, object: &BoxObject) -> Result<(), ScenarioError> {
+        for (half, ext) in self.half_size_m.iter().zip(face.half_extent(object)) {
+            if *half > ext + 1e-12 {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "regions.half_size_m",
+                    format!(
+                        "half size {} m is larger than face {} (half extent {} m)",
+                        half,
+                        face.name(),
+                        ext
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl FingersSpec {
+    /// The fingers: the model (built in, or a URDF relative to the scenario) on each base.
+    fn build(&self, f: &Path) -> Result<Vec<Finger>, ScenarioError> {
+        let model_error = |source| ScenarioError::Model {
+            file: f.to_path_buf(),
+            source,
+        };
+        let (model, model_name) = match &self.model {
+            None => (
+                UrdfModel::builtin_finger(),
+                PathBuf::from(BUILTIN_FINGER_NAME),
+            ),
+            Some(rel) => {
+                let full = f.parent().unwrap_or(Path::new(".")).join(rel);
+                (UrdfModel::from_file(&full).map_err(model_error)?, full)
+            }
+        };
+        if let Some(radius) = self.tip_radius_m {
+            positive(f, "fingers.tip_radius_m", &[radius])?;
+        }
+        if self.base.is_empty() {
+            return Err(ScenarioError::invalid(f, "fingers.base", "lists no finger"));
+        }
+        let mut fingers = Vec::new();
+        for (i, b) in self.base.iter().enumerate() {
+            let field = format!("fingers.base[{i}]");
+            finite(f, &format!("{field}.position_m"), &b.position_m)?;
+            finite(f, &format!("{field}.yaw_deg"), &[b.yaw_deg])?;
+            let base = Isometry3::from_parts(
+                Translation3::from(Vector3::from(b.position_m)),
+                UnitQuaternion::from_scaled_axis(Vector3::z() * b.yaw_deg.to_radians()),
+            );
+            let finger = Finger::new(model.clone(), base, self.tip_radius_m, &model_name)
+                .map_err(model_error)?;
+            fingers.push(finger);
+        }
+        Ok(fingers)
     }
 }
 
@@ -507,13 +485,34 @@ impl MotionSpec {
         start: &Isometry3<f64>,
         object: &BoxObject,
     ) -> Result<(Trajectory, Vec<Goal>), ScenarioError> {
-        check(
-            f,
-            "motion.dt_s",
-            &[self.dt_s],
-            |v| v > 0.0,
-            "must be positive",
-        )?;
+        let timing = self.timing(f)?;
+        let goals = match (&self.random, self.segment.is_empty()) {
+            (Some(_), false) => {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "motion",
+                    "give either [[motion.segment]] or [motion.random], not both",
+                ));
+            }
+            (None, true) => {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "motion",
+                    "no motion: give [[motion.segment]] entries or [motion.random]",
+                ));
+            }
+            (Some(r), true) => r.goals(f, start, object)?,
+            (None, false) => self.segment_goals(f)?,
+        };
+        Ok((
+            Trajectory::from_goals(*start, &goals, object, timing),
+            goals,
+        ))
+    }
+
+    /// The time step and the segment and mode lengths.
+    fn timing(&self, f: &Path) -> Result<Timing, ScenarioError> {
+        positive(f, "motion.dt_s", &[self.dt_s])?;
         if self.mode_steps == 0 {
             return Err(ScenarioError::invalid(
                 f,
@@ -544,74 +543,89 @@ impl MotionSpec {
                 ),
             ));
         }
-        let goals = match (&self.random, self.segment.is_empty()) {
-            (Some(_), false) => {
-                return Err(ScenarioError::invalid(
-                    f,
-                    "motion",
-                    "give either [[motion.segment]] or [motion.random], not both",
-                ));
+        Ok(timing)
+    }
+
+    /// The goals of the explicit segments (Table II unless overridden).
+    fn segment_goals(&self, f: &Path) -> Result<Vec<Goal>, ScenarioError> {
+        let mut goals = Vec::new();
+        for (i, s) in self.segment.iter().enumerate() {
+            let mut g = Goal::table2(s.primitive);
+            if let Some(off) = s.offset_m {
+                finite(f, &format!("motion.segment[{i}].offset_m"), &off)?;
+                g.offset = Some(Vector3::from(off));
             }
-            (None, true) => {
-                return Err(ScenarioError::invalid(
-                    f,
-                    "motion",
-                    "no motion: give [[motion.segment]] entries or [motion.random]",
-                ));
-            }
-            (Some(r), true) => {
-                if r.count == 0 {
+            if let Some(rot) = s.rotation_deg {
+                let field = format!("motion.segment[{i}].rotation_deg");
+                finite(f, &field, &rot)?;
+                let v = Vector3::from(rot);
+                if v.norm() >= 180.0 {
                     return Err(ScenarioError::invalid(
                         f,
-                        "motion.random.count",
-                        "must be at least 1",
+                        field,
+                        "a rotation must be below 180° (the screw is ambiguous at 180°)",
                     ));
                 }
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(r.seed);
-                let mut pose = *start;
-                let mut goals = Vec::new();
-                for _ in 0..r.count {
-                    let g = r.primitive.random_goal(&pose, &mut rng);
-                    pose = g.resolve(&pose, object);
-                    goals.push(g);
-                }
-                goals
+                g.rotation = v.map(f64::to_radians);
             }
-            (None, false) => {
-                let mut goals = Vec::new();
-                for (i, s) in self.segment.iter().enumerate() {
-                    let mut g = Goal::table2(s.primitive);
-                    if let Some(off) = s.offset_m {
-                        check(
-                            f,
-                            &format!("motion.segment[{i}].offset_m"),
-                            &off,
-                            |_| true,
-                            "",
-                        )?;
-                        g.offset = Some(Vector3::from(off));
-                    }
-                    if let Some(rot) = s.rotation_deg {
-                        let field = format!("motion.segment[{i}].rotation_deg");
-                        check(f, &field, &rot, |_| true, "")?;
-                        let v = Vector3::from(rot);
-                        if v.norm() >= 180.0 {
-                            return Err(ScenarioError::invalid(
-                                f,
-                                field,
-                                "a rotation must be below 180° (the screw is ambiguous at 180°)",
-                            ));
-                        }
-                        g.rotation = v.map(f64::to_radians);
-                    }
-                    goals.push(g);
-                }
-                goals
+            goals.push(g);
+        }
+        Ok(goals)
+    }
+
+    /// The desired motion never puts the object through the ground.
+    fn check_above_ground(
+        &self,
+        f: &Path,
+        trajectory: &Trajectory,
+        object: &BoxObject,
+        ground: &Ground,
+    ) -> Result<(), ScenarioError> {
+        for (k, s) in trajectory.steps.iter().enumerate() {
+            if lowest_vertex(object, &s.pose) < ground.height - 1e-6 {
+                let seg = k / trajectory.timing.segment_steps();
+                let field = if self.random.is_some() {
+                    "motion.random".to_string()
+                } else {
+                    format!("motion.segment[{seg}]")
+                };
+                return Err(ScenarioError::invalid(
+                    f,
+                    field,
+                    format!(
+                        "the goal puts the object through the ground at step {k} (t = {:.1} s)",
+                        k as f64 * trajectory.timing.dt
+                    ),
+                ));
             }
-        };
-        Ok((
-            Trajectory::from_goals(*start, &goals, object, timing),
-            goals,
-        ))
+        }
+        Ok(())
+    }
+}
+
+impl RandomMotionSpec {
+    /// `count` goals drawn in turn from the pose the previous one reaches.
+    fn goals(
+        &self,
+        f: &Path,
+        start: &Isometry3<f64>,
+        object: &BoxObject,
+    ) -> Result<Vec<Goal>, ScenarioError> {
+        if self.count == 0 {
+            return Err(ScenarioError::invalid(
+                f,
+                "motion.random.count",
+                "must be at least 1",
+            ));
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+        let mut pose = *start;
+        let mut goals = Vec::new();
+        for _ in 0..self.count {
+            let g = self.primitive.random_goal(&pose, &mut rng);
+            pose = g.resolve(&pose, object);
+            goals.push(g);
+        }
+        Ok(goals)
     }
 }

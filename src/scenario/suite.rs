@@ -24,6 +24,19 @@ pub struct Suite {
 }
 
 impl Suite {
+    /// The suite in `path` if it is a suite file (a TOML table with a `scenarios` list), `None`
+    /// if it is another file (a scenario).
+    pub fn load_if_suite(path: &Path) -> Result<Option<Self>, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let is_suite = text
+            .parse::<toml::Table>()
+            .is_ok_and(|t| t.contains_key("scenarios"));
+        is_suite.then(|| Self::load(path)).transpose()
+    }
+
     /// Reads a suite file; every listed scenario must exist.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let raw: SuiteFile = read_toml(path)?;

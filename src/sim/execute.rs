@@ -13,7 +13,7 @@
 use super::impedance::{self, TipReference};
 use super::{ObjectState, SimContact, SimSettings, Simulator};
 use crate::dynamics::PoseError;
-use crate::plan::contact_plan::ContactPlan;
+use crate::plan::plan_file::ContactPlan;
 use crate::world::{Finger, IkSettings, JointAngles};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;

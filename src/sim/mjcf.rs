@@ -184,7 +184,8 @@ mod tests {
     #[test]
     fn the_scene_is_well_formed_xml_with_every_joint() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let task = crate::task::Task::load(&dir.join("scenarios/primitives/S.toml")).unwrap();
+        let path = dir.join("scenarios/primitives/S.toml");
+        let task = crate::scenario::Scenario::load(&path).unwrap().problem.task;
         let xml = scene_mjcf(&Scene::of(&task), &SimSettings::default());
         let doc = roxmltree::Document::parse(&xml).expect("well-formed");
         let hinges = doc

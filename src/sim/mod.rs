@@ -37,8 +37,9 @@ pub enum SimError {
     },
 }
 
-/// The simulator backends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+/// The simulator backends. On the command line (`--backend`, a [`clap::ValueEnum`]) and in
+/// files they are named `rapier` and `mujoco`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
     /// Rapier (rapier3d), native Rust; the default.

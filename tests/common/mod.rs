@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use dexplan::task::Task;
+use dexplan::plan::Problem;
+use dexplan::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
 /// Path of a file in the repository.
@@ -10,8 +11,14 @@ pub fn repo(rel: &str) -> PathBuf {
 }
 
 /// Loads one of the shipped Table II primitives.
-pub fn primitive(name: &str) -> Task {
-    Task::load(&repo(&format!("scenarios/primitives/{name}.toml"))).expect("shipped scenario loads")
+pub fn scenario(name: &str) -> Scenario {
+    Scenario::load(&repo(&format!("scenarios/primitives/{name}.toml")))
+        .expect("shipped scenario loads")
+}
+
+/// The planning problem of one of the shipped Table II primitives.
+pub fn primitive(name: &str) -> Problem {
+    scenario(name).problem
 }
 
 /// Writes `text` to a fresh scenario file in a temporary folder and returns its path.

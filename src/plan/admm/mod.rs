@@ -442,7 +442,8 @@ mod tests {
             ("P", "1,0 1,5 1,5 1,5 1,5 1,5"),
             ("R", "0,0 1,0 1,2 1,2 1,2 1,2"),
         ] {
-            let task = Task::load(&dir.join(format!("scenarios/primitives/{name}.toml"))).unwrap();
+            let path = dir.join(format!("scenarios/primitives/{name}.toml"));
+            let task = crate::scenario::Scenario::load(&path).unwrap().problem.task;
             let seq = ContactSequence::parse(text, 2).unwrap();
             let layout = Layout::new(&task, &seq);
             for _ in 0..20 {

@@ -434,7 +434,7 @@ mod tests {
         };
         for (name, text) in cases {
             let path = dir.join(format!("scenarios/primitives/{name}.toml"));
-            let task = Task::load(&path).unwrap();
+            let task = crate::scenario::Scenario::load(&path).unwrap().problem.task;
             let seq = ContactSequence::parse(text, 2).unwrap();
             let layout = Layout::new(&task, &seq);
             for _ in 0..3 {

@@ -1,16 +1,12 @@
 //! The plan file (`dexplan.plan/1`, SPEC §8): a contact sequence with its solved locations and
-//! forces, per step, and its evaluation; and the evaluation of a sequence that produces it.
+//! forces per step and its evaluation, as written, read back and checked against a scenario.
 
-use crate::dynamics::{PoseError, Wrench, integrate};
-use crate::plan::admm::{self, AdmmStatus, IterationRecord};
-use crate::plan::score::reward;
-use crate::plan::sequence::{ContactSequence, SequenceError};
+use crate::plan::admm::{AdmmStatus, IterationRecord};
+use crate::plan::sequence::ContactSequence;
 use crate::task::Task;
-use crate::world::GRAVITY;
 use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::time::Instant;
 
 /// The format tag of plan files this version writes and reads.
 pub const PLAN_FORMAT: &str = "dexplan.plan/1";
@@ -202,11 +198,63 @@ pub enum PlanFileError {
     },
 }
 
-fn v3(v: &Vector3<f64>) -> [f64; 3] {
+/// Why a plan does not fit a scenario.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanMismatch {
+    /// Another object mass.
+    #[error("object mass {plan} kg, the scenario's is {scenario} kg")]
+    Mass {
+        /// The plan's [kg].
+        plan: f64,
+        /// The scenario's [kg].
+        scenario: f64,
+    },
+    /// Another object size.
+    #[error("object size {plan:?} m, the scenario's is {scenario:?} m")]
+    Size {
+        /// The plan's [m].
+        plan: [f64; 3],
+        /// The scenario's [m].
+        scenario: [f64; 3],
+    },
+    /// Other friction coefficients.
+    #[error("friction coefficients differ from the scenario's")]
+    Friction,
+    /// Another number of regions.
+    #[error("{plan} regions, the scenario has {scenario}")]
+    RegionCount {
+        /// The plan's.
+        plan: usize,
+        /// The scenario's.
+        scenario: usize,
+    },
+    /// A region with another centre, normal or size.
+    #[error("region {0} differs from the scenario's")]
+    Region(usize),
+    /// Another step or length.
+    #[error("{plan_steps} steps of {plan_dt} s, the scenario has {steps} of {dt} s")]
+    Steps {
+        /// The plan's steps.
+        plan_steps: usize,
+        /// The plan's step [s].
+        plan_dt: f64,
+        /// The scenario's steps.
+        steps: usize,
+        /// The scenario's step [s].
+        dt: f64,
+    },
+    /// Another number of fingers.
+    #[error("the number of fingers differs from the scenario's")]
+    Fingers,
+}
+
+/// A vector as plan-file numbers.
+pub(crate) fn v3(v: &Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-fn quat(pose: &Isometry3<f64>) -> [f64; 4] {
+/// An orientation as plan-file numbers (w, x, y, z).
+pub(crate) fn quat(pose: &Isometry3<f64>) -> [f64; 4] {
     let q = pose.rotation;
     [q.w, q.i, q.j, q.k]
 }
@@ -237,56 +285,53 @@ impl ContactPlan {
     }
 
     /// Checks that the plan was made for `task`: same object, regions, step and length.
-    pub fn check_matches(&self, task: &Task) -> Result<(), String> {
+    pub fn check_matches(&self, task: &Task) -> Result<(), PlanMismatch> {
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
         let o = &task.object;
         let mine = &self.object;
         if !close(mine.mass, o.mass) {
-            return Err(format!(
-                "object mass {} kg, the scenario's is {} kg",
-                mine.mass, o.mass
-            ));
+            return Err(PlanMismatch::Mass {
+                plan: mine.mass,
+                scenario: o.mass,
+            });
         }
         if !(0..3).all(|i| close(mine.size[i], o.size[i])) {
-            return Err(format!(
-                "object size {:?} m, the scenario's is {:?} m",
-                mine.size,
-                [o.size.x, o.size.y, o.size.z]
-            ));
+            return Err(PlanMismatch::Size {
+                plan: mine.size,
+                scenario: v3(&o.size),
+            });
         }
         if !close(mine.mu, o.mu) || !close(mine.mu_ground, task.ground.mu) {
-            return Err("friction coefficients differ from the scenario's".into());
+            return Err(PlanMismatch::Friction);
         }
         if self.regions.len() != task.regions.len() {
-            return Err(format!(
-                "{} regions, the scenario has {}",
-                self.regions.len(),
-                task.regions.len()
-            ));
+            return Err(PlanMismatch::RegionCount {
+                plan: self.regions.len(),
+                scenario: task.regions.len(),
+            });
         }
         for (p, r) in self.regions.iter().zip(&task.regions) {
             let same = (0..3)
                 .all(|i| close(p.center[i], r.center[i]) && close(p.normal[i], r.normal[i]))
                 && (0..2).all(|i| close(p.half_size[i], r.half_size[i]));
             if !same {
-                return Err(format!("region {} differs from the scenario's", p.id));
+                return Err(PlanMismatch::Region(p.id));
             }
         }
         if !close(self.dt, task.trajectory.timing.dt) || self.steps.len() != task.trajectory.len() {
-            return Err(format!(
-                "{} steps of {} s, the scenario has {} of {} s",
-                self.steps.len(),
-                self.dt,
-                task.trajectory.len(),
-                task.trajectory.timing.dt
-            ));
+            return Err(PlanMismatch::Steps {
+                plan_steps: self.steps.len(),
+                plan_dt: self.dt,
+                steps: task.trajectory.len(),
+                dt: task.trajectory.timing.dt,
+            });
         }
         if self
             .steps
             .iter()
             .any(|s| s.fingers.len() != task.fingers.len())
         {
-            return Err("the number of fingers differs from the scenario's".into());
+            return Err(PlanMismatch::Fingers);
         }
         Ok(())
     }
@@ -297,151 +342,4 @@ impl ContactPlan {
             modes: self.sequence.clone(),
         }
     }
-}
-
-/// Solves the contact optimisation for `seq`, integrates the object under the solved forces
-/// and scores the result (SPEC §2, §3). A sequence that does not fit the task is an error; a
-/// sequence that fits but cannot work is a plan with `feasible = false` and reward 0. Feasible:
-/// a solution exists, the final D ≤ D_th (paper III-A-4), and the integrated motion stays within
-/// D_th of the desired one at every step.
-pub fn evaluate(task: &Task, seq: &ContactSequence) -> Result<ContactPlan, SequenceError> {
-    seq.check(task)?;
-    let started = Instant::now();
-    let settings = &task.planner;
-    let sol = admm::solve(task, seq, &settings.admm, None);
-    let admm_time_s = started.elapsed().as_secs_f64();
-    let traj = &task.trajectory;
-    let n = traj.len();
-    let d = traj.timing.mode_steps;
-    // Every status but a failed sub-problem leaves forces in their cones and locations in
-    // their regions, so the integrated motion is what those forces do and D judges it (paper
-    // III-A-4). A stall only means the torque residual stopped shrinking fast at the largest ρ:
-    // it may be 1e-4 N·m on a few steps, which D sees, or the locations may still be settling.
-    // With `require_balance`, only a balanced torque counts.
-    let solved = match settings.score.require_balance {
-        true => matches!(sol.status, AdmmStatus::Converged | AdmmStatus::Feasible),
-        false => !matches!(
-            sol.status,
-            AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
-        ),
-    };
-    // The wrench the solution applies, by direct sums of the per-contact forces.
-    let mut wrenches = Vec::with_capacity(n);
-    let mut steps = Vec::with_capacity(n);
-    for t in 0..n {
-        let state = &traj.steps[t];
-        let rot = state.pose.rotation;
-        let mut total = Wrench::default();
-        let mut fingers = Vec::with_capacity(task.fingers.len());
-        for c in 0..task.fingers.len() {
-            let f = sol.finger_forces[t][c];
-            let loc = sol.finger_locations[t][c];
-            if let Some(p) = loc {
-                total.force += f;
-                total.torque += (rot * p.coords).cross(&f);
-            }
-            fingers.push(PlanFinger {
-                region: seq.region_at(c, t, d),
-                location_object: loc.map(|p| v3(&p.coords)),
-                location_world: loc.map(|p| v3(&(state.pose * p).coords)),
-                force_world: v3(&f),
-            });
-        }
-        let mut ground = Vec::new();
-        for (g, f) in task.ground_contacts[t].iter().zip(&sol.ground_forces[t]) {
-            total.force += f;
-            total.torque += g.lever.cross(f);
-            ground.push(PlanGround {
-                point_world: v3(&g.point.coords),
-                force_world: v3(f),
-                sliding: g.sliding.is_some(),
-            });
-        }
-        let (f_des, tau_des) = task.wrenches[t];
-        steps.push(PlanStep {
-            desired: PlanDesired {
-                position: v3(&state.pose.translation.vector),
-                quaternion_wxyz: quat(&state.pose),
-                velocity: v3(&state.velocity),
-                angular_velocity: v3(&state.angular_velocity),
-                acceleration: v3(&state.acceleration),
-                angular_acceleration: v3(&state.angular_acceleration),
-            },
-            fingers,
-            ground,
-            residual: PlanResidual {
-                force: (total.force - f_des).norm(),
-                torque: (total.torque - tau_des).norm(),
-            },
-        });
-        wrenches.push(total);
-    }
-    let poses = integrate(
-        &task.object,
-        &task.start,
-        &wrenches[..n - 1],
-        traj.timing.dt,
-    );
-    let last = poses[n - 1];
-    let beta = settings.score.beta;
-    let err = PoseError::between(&last, &traj.final_pose(), beta);
-    // The largest D along the way: a solution whose torque residual stays large can still
-    // end near the goal by chance (a stalled one spun the cube and ended 16° off).
-    let path_distance = poses
-        .iter()
-        .zip(&traj.steps)
-        .map(|(p, s)| PoseError::between(p, &s.pose, beta).distance)
-        .fold(0.0, f64::max);
-    let threshold = settings.score.threshold;
-    let r = if solved && path_distance <= threshold {
-        reward(err.distance, threshold)
-    } else {
-        0.0
-    };
-    let o = &task.object;
-    Ok(ContactPlan {
-        format: PLAN_FORMAT.to_string(),
-        task: task.name.clone(),
-        dt: traj.timing.dt,
-        mode_steps: d,
-        object: PlanObject {
-            mass: o.mass,
-            inertia: std::array::from_fn(|i| std::array::from_fn(|j| o.inertia[(i, j)])),
-            size: v3(&o.size),
-            mu: o.mu,
-            mu_ground: task.ground.mu,
-            gravity: v3(&GRAVITY),
-        },
-        regions: task
-            .regions
-            .iter()
-            .map(|r| PlanRegion {
-                id: r.id,
-                name: r.face.name().to_string(),
-                center: v3(&r.center.coords),
-                normal: v3(&r.normal),
-                tangents: [v3(&r.tangents[0]), v3(&r.tangents[1])],
-                half_size: r.half_size,
-            })
-            .collect(),
-        sequence: seq.modes.clone(),
-        steps,
-        evaluation: PlanEvaluation {
-            final_position: v3(&last.translation.vector),
-            final_quaternion_wxyz: quat(&last),
-            error_cm: err.cm(),
-            error_deg: err.deg(),
-            distance: err.distance,
-            path_distance,
-            reward: r,
-            feasible: solved && r > 0.0,
-            admm_status: sol.status,
-            admm_iterations: sol.iterations,
-            admm_trace: sol.trace.clone(),
-            torque_residual: sol.torque_residual,
-            force_residual: sol.force_residual,
-            admm_time_s,
-            wall_time_s: started.elapsed().as_secs_f64(),
-        },
-    })
 }

@@ -1,0 +1,127 @@
+//! `collect` and `train`.
+
+use super::progress_bar;
+use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train};
+use dexplan::learn::{self, CollectSettings, TrainSettings};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `dexplan collect`.
+#[derive(clap::Args)]
+pub struct CollectArgs {
+    /// Dataset file to write.
+    #[arg(long, default_value = "data/sc96.jsonl")]
+    out: PathBuf,
+    /// Tasks (task i uses motion seed SEED + i).
+    #[arg(long, default_value_t = CollectSettings::default().tasks)]
+    tasks: usize,
+    /// Evaluations per search.
+    #[arg(long, default_value_t = CollectSettings::default().budget)]
+    budget: usize,
+    /// SC segments per task (T = 48 per segment).
+    #[arg(long, default_value_t = CollectSettings::default().segments)]
+    segments: usize,
+    /// First motion seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Temperature τ of the selection.
+    #[arg(long, default_value_t = CollectSettings::default().temperature)]
+    temperature: f64,
+    /// Searches run in parallel.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Base scenario (only its motion is replaced).
+    #[arg(long, default_value = learn::tasks::COLLECT_SCENARIO)]
+    scenario: PathBuf,
+    /// Start afresh instead of resuming.
+    #[arg(long)]
+    fresh: bool,
+    /// Guide the searches with this model (a second self-play round).
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+impl CollectArgs {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let command = CollectCommand {
+            settings: CollectSettings {
+                scenario: self.scenario,
+                tasks: self.tasks,
+                segments: self.segments,
+                budget: self.budget,
+                seed: self.seed,
+                temperature: self.temperature,
+                model: self.model,
+            },
+            out: self.out,
+            workers: self.workers,
+            fresh: self.fresh,
+        };
+        let bar = progress_bar(self.tasks, "tasks {elapsed} (ETA {eta}) {msg}");
+        let report = collect(&command, &mut |p| {
+            bar.inc(1);
+            bar.set_message(format!("{} samples, {} positive", p.samples, p.positives));
+        })?;
+        bar.finish_and_clear();
+        print!("{report}");
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// `dexplan train`.
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// Dataset files from `collect` (repeat or comma-separate for several).
+    #[arg(long, default_value = "data/sc96.jsonl", value_delimiter = ',', num_args = 1..)]
+    data: Vec<PathBuf>,
+    /// Model file to write.
+    #[arg(long, default_value = "assets/models/sc96.json")]
+    out: PathBuf,
+    /// Seed of weights, split, shuffling and dropout.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Most epochs per network.
+    #[arg(long, default_value_t = TrainSettings::default().epochs)]
+    epochs: usize,
+    /// Epochs without a better validation loss before stopping.
+    #[arg(long, default_value_t = TrainSettings::default().patience)]
+    patience: usize,
+    /// Mini-batch size.
+    #[arg(long, default_value_t = TrainSettings::default().batch)]
+    batch: usize,
+    /// Adam step size.
+    #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
+    learning_rate: f64,
+    /// Precision the classifier's gate must reach on the validation samples.
+    #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
+    gate_precision: f64,
+    /// Print every epoch (default: only the improving ones and the first).
+    #[arg(long)]
+    verbose: bool,
+}
+
+impl TrainArgs {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let command = TrainCommand {
+            data: self.data,
+            out: self.out,
+            settings: TrainSettings {
+                seed: self.seed,
+                epochs: self.epochs,
+                patience: self.patience,
+                batch: self.batch,
+                learning_rate: self.learning_rate,
+                gate_precision: self.gate_precision,
+                ..TrainSettings::default()
+            },
+        };
+        let verbose = self.verbose;
+        let report = train(&command, &mut |e| {
+            if verbose || e.best || e.epoch == 1 {
+                println!("{e}");
+            }
+        })?;
+        print!("{report}");
+        Ok(ExitCode::SUCCESS)
+    }
+}

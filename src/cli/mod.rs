@@ -1,0 +1,105 @@
+//! The clap types of the `dexplan` command line, one file per command group; each command
+//! turns its arguments into the typed options of a [`dexplan::commands`] function and prints
+//! what it returns.
+
+mod learning;
+mod planning;
+mod simulation;
+mod suite;
+mod tables;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// `dexplan`: contact planning with PVMCTS and ADMM, proved in simulation.
+#[derive(Parser)]
+#[command(
+    name = "dexplan",
+    version,
+    about = "Contact planning with PVMCTS and ADMM"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print a task mode by mode: static or moving, ground contacts, desired wrench range,
+    /// and which regions each finger can reach.
+    Inspect(planning::InspectArgs),
+    /// Solve the contact optimisation for one contact sequence and score it.
+    Evaluate(planning::EvaluateArgs),
+    /// Search for a feasible contact sequence with PVMCTS and print the plan found.
+    Plan(planning::PlanArgs),
+    /// Plan a scenario, then execute the plan open-loop in physics simulation.
+    Run(simulation::RunArgs),
+    /// Execute a saved plan file open-loop in physics simulation.
+    Execute(simulation::ExecuteArgs),
+    /// Plan and execute every scenario of a suite; results go to DIR as they finish.
+    Suite(suite::SuiteArgs),
+    /// Plans every scenario of a suite (in the loop on Rapier) and executes each plan on every
+    /// backend of this build; writes the errors and speeds side by side.
+    Compare(simulation::CompareArgs),
+    /// Runs the untrained search over a suite with several seeds and writes paper Table III side
+    /// by side with the measurements.
+    Table3(tables::Table3Args),
+    /// Collects self-play data: the search in training mode (softmax(U/τ) selection, run to the
+    /// budget) on random SC composites, every expanded node a sample (JSON lines; resumed when
+    /// the file exists with the same settings).
+    Collect(learning::CollectArgs),
+    /// Trains the value classifier and the policy-value network on a dataset and writes the
+    /// model file, printing each epoch's losses and accuracy.
+    Train(learning::TrainArgs),
+    /// Runs paper Table I: random SC composites of several lengths planned by the untrained and
+    /// the learned search; writes the report with the paper's numbers beside.
+    Table1(tables::Table1Args),
+}
+
+impl Cli {
+    /// Runs the command; exit code 1 where a command found no plan or a task failed.
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        match self.command {
+            Command::Inspect(a) => a.run(),
+            Command::Evaluate(a) => a.run(),
+            Command::Plan(a) => a.run(),
+            Command::Run(a) => a.run(),
+            Command::Execute(a) => a.run(),
+            Command::Suite(a) => a.run(),
+            Command::Compare(a) => a.run(),
+            Command::Table3(a) => a.run(),
+            Command::Collect(a) => a.run(),
+            Command::Train(a) => a.run(),
+            Command::Table1(a) => a.run(),
+        }
+    }
+}
+
+/// The command line that reproduces this run, for the "Regenerate" line of reports.
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).map(|a| quoted(&a)).collect();
+    let features = if cfg!(feature = "mujoco") {
+        " --features mujoco"
+    } else {
+        ""
+    };
+    format!("cargo run{features} -- {}", args.join(" "))
+}
+
+/// An argument as a shell would need it.
+fn quoted(arg: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "-_./=,:+".contains(c);
+    if !arg.is_empty() && arg.chars().all(plain) {
+        arg.to_string()
+    } else {
+        format!("'{}'", arg.replace('\'', "'\\''"))
+    }
+}
+
+/// A progress bar drawing `{bar} {pos}/{len}` and then `suffix`.
+fn progress_bar(len: usize, suffix: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64);
+    let template = format!("{{bar:30}} {{pos}}/{{len}} {suffix}");
+    bar.set_style(indicatif::ProgressStyle::with_template(&template).expect("a valid template"));
+    bar
+}

@@ -1,0 +1,143 @@
+//! `inspect`, `evaluate` and `plan`.
+
+use dexplan::commands::SearchOptions;
+use dexplan::commands::planning::{
+    EvaluateOptions, PlanOptions, PlanOutputs, evaluate, inspect, plan_scenario,
+};
+use dexplan::plan::mcts::SearchStatus;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `dexplan inspect`.
+#[derive(clap::Args)]
+pub struct InspectArgs {
+    /// Scenario files, or suite files (a TOML file with a `scenarios` list).
+    #[arg(required = true)]
+    paths: Vec<PathBuf>,
+    /// Print JSON (one report per line) instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+impl InspectArgs {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        for report in inspect(&self.paths)? {
+            if self.json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print!("{report}");
+            }
+        }
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// What a planning command writes.
+#[derive(clap::Args)]
+pub struct PlanOutputArgs {
+    /// Print everything as JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write the plan file (dexplan.plan/1) here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a Rerun recording of the plan here (.rrd).
+    #[arg(long)]
+    record: Option<PathBuf>,
+}
+
+impl PlanOutputArgs {
+    fn outputs(&self) -> PlanOutputs {
+        PlanOutputs {
+            plan: self.out.clone(),
+            record: self.record.clone(),
+        }
+    }
+}
+
+/// Overrides of the scenario's `[planner.mcts]` settings.
+#[derive(clap::Args)]
+pub struct SearchArgs {
+    /// Seed of the search (default: the scenario's, 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Evaluation budget (default: the scenario's, 50).
+    #[arg(long)]
+    budget: Option<usize>,
+    /// Evaluations run in parallel (default: the scenario's, 1).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Guide the search with this trained model (default: the untrained search).
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+impl SearchArgs {
+    pub fn options(&self) -> SearchOptions {
+        SearchOptions {
+            seed: self.seed,
+            budget: self.budget,
+            threads: self.threads,
+            model: self.model.clone(),
+        }
+    }
+}
+
+/// `dexplan evaluate`.
+#[derive(clap::Args)]
+pub struct EvaluateArgs {
+    /// Scenario file.
+    scenario: PathBuf,
+    /// One `a,b` pair of region numbers per mode (0 = free), e.g. "0,0 3,0 3,0 3,0 3,0 3,0".
+    #[arg(long)]
+    sequence: String,
+    #[command(flatten)]
+    output: PlanOutputArgs,
+}
+
+impl EvaluateArgs {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let report = evaluate(&EvaluateOptions {
+            scenario: self.scenario,
+            sequence: self.sequence,
+            outputs: self.output.outputs(),
+        })?;
+        if self.output.json {
+            println!("{}", serde_json::to_string_pretty(&report.plan)?);
+        } else {
+            print!("{report}");
+        }
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// `dexplan plan`.
+#[derive(clap::Args)]
+pub struct PlanArgs {
+    /// Scenario file.
+    scenario: PathBuf,
+    #[command(flatten)]
+    search: SearchArgs,
+    #[command(flatten)]
+    output: PlanOutputArgs,
+}
+
+impl PlanArgs {
+    /// Exit code 1 when no feasible plan was found.
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let report = plan_scenario(&PlanOptions {
+            scenario: self.scenario,
+            search: self.search.options(),
+            outputs: self.output.outputs(),
+        })?;
+        if self.output.json {
+            println!("{}", serde_json::to_string_pretty(&report.outcome)?);
+        } else {
+            print!("{report}");
+        }
+        Ok(match report.outcome.status {
+            SearchStatus::Found => ExitCode::SUCCESS,
+            _ => ExitCode::from(1),
+        })
+    }
+}

@@ -1,0 +1,78 @@
+//! `table3` and `table1`.
+
+use super::command_line;
+use dexplan::commands::tables::{Table1Command, Table3Command, table1_command, table3_command};
+use dexplan::experiment::table1::Table1Settings;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `dexplan table3`.
+#[derive(clap::Args)]
+pub struct Table3Args {
+    /// Suite of primitive scenarios.
+    #[arg(long, default_value = "scenarios/primitives/suite.toml")]
+    suite: PathBuf,
+    /// Seeds per task (0..N).
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// Markdown report to write.
+    #[arg(long, default_value = "reports/table3.md")]
+    out: PathBuf,
+}
+
+impl Table3Args {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let command = Table3Command {
+            suite: self.suite,
+            seeds: self.seeds,
+            out: self.out,
+            command_line: command_line(),
+        };
+        let files = table3_command(&command, &mut |e| println!("{e}"))?;
+        print!("{files}");
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// `dexplan table1`.
+#[derive(clap::Args)]
+pub struct Table1Args {
+    /// Model file of the learned search.
+    #[arg(long, default_value = "assets/models/sc96.json")]
+    model: PathBuf,
+    /// Segments per task, comma-separated (T = 48 per segment).
+    #[arg(long, default_value = "1,2,3,4,6,8", value_delimiter = ',')]
+    segments: Vec<usize>,
+    /// Tasks per length.
+    #[arg(long, default_value_t = 20)]
+    tasks: usize,
+    /// Evaluation budget.
+    #[arg(long, default_value_t = 50)]
+    budget: usize,
+    /// Tasks planned in parallel.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Markdown report to write (the runs go beside it as .jsonl).
+    #[arg(long, default_value = "reports/table1.md")]
+    out: PathBuf,
+}
+
+impl Table1Args {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let command = Table1Command {
+            model: self.model,
+            settings: Table1Settings {
+                segments: self.segments,
+                tasks: self.tasks,
+                budget: self.budget,
+                workers: self.workers,
+                ..Table1Settings::default()
+            },
+            out: self.out,
+            command_line: command_line(),
+        };
+        let files = table1_command(&command, &mut |e| println!("{e}"))?;
+        print!("{files}");
+        Ok(ExitCode::SUCCESS)
+    }
+}

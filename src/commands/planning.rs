@@ -1,0 +1,228 @@
+//! `inspect`, `evaluate` and `plan`: a task mode by mode, one contact sequence scored, and the
+//! contact search.
+
+use super::{CommandError, SearchOptions, guide, record_plan, scenario_paths, write_plan};
+use crate::inspect::InspectReport;
+use crate::plan::mcts::{SearchOutcome, plan};
+use crate::plan::plan_file::ContactPlan;
+use crate::plan::score::score_sequence;
+use crate::plan::sequence::ContactSequence;
+use crate::scenario::Scenario;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// The reports of every scenario in `paths` (suite files expanded).
+pub fn inspect(paths: &[PathBuf]) -> Result<Vec<InspectReport>, CommandError> {
+    scenario_paths(paths)?
+        .iter()
+        .map(|p| Ok(InspectReport::new(&Scenario::load(p)?.problem)))
+        .collect()
+}
+
+/// Where a planning command writes its plan.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlanOutputs {
+    /// The plan file (`dexplan.plan/1`).
+    pub plan: Option<PathBuf>,
+    /// A Rerun recording of the plan.
+    pub record: Option<PathBuf>,
+}
+
+/// What `evaluate` does: score one contact sequence of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvaluateOptions {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// One `a,b` group of region numbers per mode.
+    pub sequence: String,
+    /// What to write.
+    pub outputs: PlanOutputs,
+}
+
+/// A scored sequence and the files written.
+#[derive(Debug, Clone)]
+pub struct EvaluateReport {
+    /// Task name.
+    pub task: String,
+    /// The plan with its evaluation.
+    pub plan: ContactPlan,
+    /// The files written.
+    pub written: WrittenFiles,
+}
+
+/// Solves the contact optimisation for the sequence and scores it (SPEC §2, §3).
+pub fn evaluate(o: &EvaluateOptions) -> Result<EvaluateReport, CommandError> {
+    let scenario = Scenario::load(&o.scenario)?;
+    let task = scenario.task();
+    let seq = ContactSequence::parse(&o.sequence, task.fingers.len())
+        .and_then(|s| s.check(task).map(|()| s))
+        .map_err(|source| CommandError::Sequence {
+            text: o.sequence.clone(),
+            source,
+        })?;
+    let plan =
+        score_sequence(&scenario.problem, &seq).map_err(|source| CommandError::Sequence {
+            text: o.sequence.clone(),
+            source,
+        })?;
+    let written = write_outputs(&o.outputs, &scenario, &plan)?;
+    Ok(EvaluateReport {
+        task: task.name.clone(),
+        plan,
+        written,
+    })
+}
+
+/// The files a planning command wrote.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WrittenFiles {
+    /// The plan file.
+    pub plan: Option<PathBuf>,
+    /// The recording.
+    pub recording: Option<PathBuf>,
+}
+
+impl fmt::Display for WrittenFiles {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        written(f, "plan", self.plan.as_deref())?;
+        written(f, "recording", self.recording.as_deref())
+    }
+}
+
+/// Writes the plan file and the recording asked for.
+fn write_outputs(
+    outputs: &PlanOutputs,
+    scenario: &Scenario,
+    plan: &ContactPlan,
+) -> Result<WrittenFiles, CommandError> {
+    if let Some(path) = &outputs.plan {
+        write_plan(path, plan)?;
+    }
+    Ok(WrittenFiles {
+        plan: outputs.plan.clone(),
+        recording: record_plan(outputs.record.as_deref(), scenario, plan)?,
+    })
+}
+
+impl fmt::Display for EvaluateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let e = &self.plan.evaluation;
+        writeln!(
+            f,
+            "{}: {} | ADMM {:?} after {} iterations, torque residual {:.1e} N·m, force residual {:.1e} N",
+            self.task,
+            self.plan.contact_sequence().to_text(),
+            e.admm_status,
+            e.admm_iterations,
+            e.torque_residual,
+            e.force_residual
+        )?;
+        writeln!(
+            f,
+            "  final pose error {:.3} cm, {:.3} deg, D = {:.5} (largest on the way {:.5}) -> reward {:.4}, {} | {:.1} ms (ADMM {:.1} ms)",
+            e.error_cm,
+            e.error_deg,
+            e.distance,
+            e.path_distance,
+            e.reward,
+            if e.feasible { "feasible" } else { "infeasible" },
+            e.wall_time_s * 1e3,
+            e.admm_time_s * 1e3
+        )?;
+        write!(f, "{}", self.written)
+    }
+}
+
+/// The line saying a file was written, if it was.
+pub(crate) fn written(f: &mut fmt::Formatter<'_>, what: &str, path: Option<&Path>) -> fmt::Result {
+    match path {
+        Some(p) => writeln!(f, "  {what} written to {}", p.display()),
+        None => Ok(()),
+    }
+}
+
+/// What `plan` does: search a scenario's contact sequence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanOptions {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// Search overrides and guide.
+    pub search: SearchOptions,
+    /// What to write.
+    pub outputs: PlanOutputs,
+}
+
+/// A search's outcome and the files written.
+#[derive(Debug, Clone)]
+pub struct PlanReport {
+    /// Task name.
+    pub task: String,
+    /// The search's outcome (status, statistics, every evaluated sequence, the plan).
+    pub outcome: SearchOutcome,
+    /// The files written.
+    pub written: WrittenFiles,
+}
+
+/// Runs PVMCTS on the scenario (SPEC §4) and writes the plan found.
+pub fn plan_scenario(o: &PlanOptions) -> Result<PlanReport, CommandError> {
+    let scenario = Scenario::load(&o.scenario)?;
+    let settings = o.search.settings(&scenario.problem)?;
+    let policy = guide(o.search.model.as_deref(), &[&scenario.problem])?;
+    let outcome = plan(&scenario.problem, policy.as_ref(), &settings);
+    let written = match &outcome.plan {
+        Some(p) => write_outputs(&o.outputs, &scenario, p)?,
+        None => WrittenFiles::default(),
+    };
+    Ok(PlanReport {
+        task: scenario.task().name.clone(),
+        outcome,
+        written,
+    })
+}
+
+impl fmt::Display for PlanReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let o = &self.outcome;
+        let t = &o.times;
+        writeln!(
+            f,
+            "{}: {:?} after {} evaluations in {:.1} ms (IK {:.1} ms, evaluation {:.1} ms, search {:.1} ms)",
+            self.task,
+            o.status,
+            o.evaluations,
+            t.total * 1e3,
+            t.ik * 1e3,
+            t.evaluation * 1e3,
+            t.search * 1e3
+        )?;
+        let s = &o.stats;
+        writeln!(
+            f,
+            "  tree: {} nodes, {} expanded, {} dead ends, {} memo hits; legal actions per node {:.1} on average, {} at most",
+            s.nodes,
+            s.expanded,
+            s.dead_ends,
+            s.memo_hits,
+            s.legal_actions_mean,
+            s.legal_actions_max
+        )?;
+        if let Some(p) = &o.plan {
+            let e = &p.evaluation;
+            writeln!(
+                f,
+                "  {} plan: {} | error {:.3} cm, {:.3} deg, D = {:.5}, reward {:.4}",
+                if e.feasible {
+                    "feasible"
+                } else {
+                    "best (infeasible)"
+                },
+                p.contact_sequence().to_text(),
+                e.error_cm,
+                e.error_deg,
+                e.distance,
+                e.reward
+            )?;
+        }
+        write!(f, "{}", self.written)
+    }
+}

@@ -1,0 +1,227 @@
+//! `run`, `execute` and `compare`: plans proved in simulation, a saved plan executed, and the
+//! same plans on every backend.
+
+use super::{CommandError, SearchOptions, guide, write_file};
+use crate::experiment::cross::{CrossRow, compare_scenario};
+use crate::plan::plan_file::ContactPlan;
+use crate::plan::policy::Uniform;
+use crate::record::Recorder;
+use crate::report::cross;
+use crate::scenario::{Scenario, Suite};
+use crate::sim::Backend;
+use crate::sim::execute::Execution;
+use crate::suite::{RunOutput, TaskResult, execute_plan, run_scenario};
+use std::fmt;
+use std::path::PathBuf;
+
+/// What `run` does: plan a scenario and prove the plan in simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// Search overrides and guide.
+    pub search: SearchOptions,
+    /// The simulator.
+    pub backend: Backend,
+    /// A Rerun recording of the kept plan and its execution.
+    pub record: Option<PathBuf>,
+}
+
+/// Plans with the search (settings overridden as asked) and executes the feasible plans until
+/// one is accepted (see [`run_scenario`]).
+pub fn run(o: &RunOptions) -> Result<RunOutput, CommandError> {
+    let mut scenario = Scenario::load(&o.scenario)?;
+    let settings = o.search.settings(&scenario.problem)?;
+    scenario.problem.settings_mut().mcts = settings;
+    let policy = guide(o.search.model.as_deref(), &[&scenario.problem])?;
+    Ok(run_scenario(
+        &scenario,
+        &o.scenario,
+        policy.as_ref(),
+        o.backend,
+        o.record.as_deref(),
+    )?)
+}
+
+/// The lines `run` and `suite` print for a task.
+impl fmt::Display for TaskResult {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}: {:?} after {} evaluations ({:.2} s), {} plan(s) executed, kept {}: plan error {:.2} cm, {:.2} deg; simulated ({:?}) {:.2} cm, {:.2} deg{}{}{}",
+            self.task,
+            self.status,
+            self.evaluations,
+            self.plan_time_s,
+            self.plans_executed,
+            self.sequence.as_deref().unwrap_or("none"),
+            self.plan_error[0],
+            self.plan_error[1],
+            self.backend,
+            self.sim_error[0],
+            self.sim_error[1],
+            if self.dropped { ", dropped" } else { "" },
+            if self.knocked_over {
+                ", knocked over"
+            } else {
+                ""
+            },
+            if self.accepted { "" } else { " (not accepted)" }
+        )
+    }
+}
+
+impl fmt::Display for RunOutput {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = &self.result;
+        writeln!(f, "{r}")?;
+        writeln!(
+            f,
+            "  execution {:.2} s wall, {:.0}x real time, tracking RMS {:.1} mm",
+            r.sim_time_s,
+            r.realtime_factor,
+            r.tracking_rms_m * 1e3
+        )?;
+        match &r.recording {
+            Some(p) => writeln!(f, "  recording written to {}", p.display()),
+            None => Ok(()),
+        }
+    }
+}
+
+/// What `execute` does: run a saved plan file once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExecuteOptions {
+    /// The scenario the plan was made for.
+    pub scenario: PathBuf,
+    /// The plan file.
+    pub plan: PathBuf,
+    /// The simulator.
+    pub backend: Backend,
+    /// A Rerun recording of the plan and its execution.
+    pub record: Option<PathBuf>,
+}
+
+/// An executed plan file.
+#[derive(Debug, Clone)]
+pub struct ExecuteReport {
+    /// Task name.
+    pub task: String,
+    /// The execution.
+    pub execution: Execution,
+    /// The recording written.
+    pub recording: Option<PathBuf>,
+}
+
+/// Executes a plan file open-loop; a plan made for another scenario is refused.
+pub fn execute(o: &ExecuteOptions) -> Result<ExecuteReport, CommandError> {
+    let scenario = Scenario::load(&o.scenario)?;
+    let plan = ContactPlan::load(&o.plan)?;
+    plan.check_matches(scenario.task())
+        .map_err(|why| CommandError::PlanMismatch {
+            plan: o.plan.clone(),
+            scenario: o.scenario.clone(),
+            why,
+        })?;
+    let mut recorder = o
+        .record
+        .as_deref()
+        .map(|p| Recorder::create(p, scenario.task()))
+        .transpose()?;
+    if let Some(r) = recorder.as_mut() {
+        r.plan(&plan);
+    }
+    let execution = execute_plan(&scenario, &plan, o.backend, recorder.as_mut())?;
+    Ok(ExecuteReport {
+        task: scenario.task().name.clone(),
+        execution,
+        recording: recorder.map(Recorder::finish).transpose()?,
+    })
+}
+
+impl fmt::Display for ExecuteReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let e = &self.execution;
+        writeln!(
+            f,
+            "{}: executed on {}: final error {:.2} cm, {:.2} deg{}{} | tracking RMS {:.1} mm | {:.2} s wall, {:.0}x real time",
+            self.task,
+            e.backend,
+            e.error_cm,
+            e.error_deg,
+            if e.dropped { ", dropped" } else { "" },
+            if e.knocked_over { ", knocked over" } else { "" },
+            e.tracking_rms_m * 1e3,
+            e.wall_time_s,
+            e.realtime_factor
+        )?;
+        match &self.recording {
+            Some(p) => writeln!(f, "  recording written to {}", p.display()),
+            None => Ok(()),
+        }
+    }
+}
+
+/// What `compare` does: every scenario of a suite planned on Rapier, its plan executed on
+/// every backend of this build.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompareOptions {
+    /// The suite file.
+    pub suite: PathBuf,
+    /// The Markdown report to write.
+    pub out: PathBuf,
+    /// The command line that regenerates the report (written into it).
+    pub command_line: String,
+}
+
+/// One scenario of a comparison.
+#[derive(Debug, Clone)]
+pub enum CompareEvent {
+    /// Its plan on every backend.
+    Compared(CrossRow),
+    /// The search found no plan.
+    NoPlan(String),
+}
+
+impl fmt::Display for CompareEvent {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CompareEvent::NoPlan(task) => write!(f, "{task}: no plan"),
+            CompareEvent::Compared(row) => {
+                write!(f, "{}: {}", row.task, row.sequence)?;
+                for b in &row.runs {
+                    write!(
+                        f,
+                        " | {:?} {:.2} cm {:.2} deg ({:.0} steps/s)",
+                        b.backend, b.error.cm, b.error.deg, b.steps_per_s
+                    )?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Compares the backends on every scenario of the suite and writes the report; `each` sees
+/// every scenario as it is done. Returns the rows.
+pub fn compare(
+    o: &CompareOptions,
+    each: &mut dyn FnMut(&CompareEvent),
+) -> Result<Vec<CrossRow>, CommandError> {
+    let backends = Backend::available();
+    let suite = Suite::load(&o.suite)?;
+    let mut rows = Vec::new();
+    for path in &suite.scenarios {
+        let scenario = Scenario::load(path)?;
+        let event = match compare_scenario(&scenario, path, &Uniform, &backends)? {
+            Some(row) => CompareEvent::Compared(row),
+            None => CompareEvent::NoPlan(scenario.task().name.clone()),
+        };
+        each(&event);
+        if let CompareEvent::Compared(row) = event {
+            rows.push(row);
+        }
+    }
+    write_file(&o.out, &cross::markdown(&rows, &o.command_line))?;
+    Ok(rows)
+}

@@ -1,0 +1,206 @@
+//! `table3` and `table1`: the paper's tables reproduced and written next to its numbers.
+
+use super::{CommandError, at_least_one, write_report};
+use crate::experiment::table1::{
+    NamedGuide, Table1Run, Table1Settings, TestTasks, run_table1, test_tasks,
+};
+use crate::experiment::table3::run_seeds;
+use crate::experiment::{Constraints, Run, Summary};
+use crate::learn::tasks::composite_task;
+use crate::learn::{Learned, load_guide};
+use crate::plan::policy::Uniform;
+use crate::report::{table1, table3};
+use crate::scenario::{Scenario, Suite};
+use std::fmt;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What `table3` does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table3Command {
+    /// The suite of primitive scenarios.
+    pub suite: PathBuf,
+    /// Seeds per task (0..seeds).
+    pub seeds: u64,
+    /// The Markdown report (the runs go beside it as `.jsonl`).
+    pub out: PathBuf,
+    /// The command line, written into the report.
+    pub command_line: String,
+}
+
+/// Progress of `table3`.
+#[derive(Debug, Clone)]
+pub enum Table3Event {
+    /// A constraint setting begins.
+    Constraints(Constraints),
+    /// A task's seeds are done.
+    Task(Summary, String),
+}
+
+impl fmt::Display for Table3Event {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Table3Event::Constraints(c) => write!(f, "{}:", c.label()),
+            Table3Event::Task(s, task) => write!(
+                f,
+                "  {task}: {}/{} found, {:.1} evaluations on average ({} worst), {:.3} s on average",
+                s.success, s.runs, s.evals_avg, s.evals_worst, s.time_avg
+            ),
+        }
+    }
+}
+
+/// The report files written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportFiles {
+    /// The Markdown report.
+    pub report: PathBuf,
+    /// The runs, as JSON lines.
+    pub runs: PathBuf,
+}
+
+impl fmt::Display for ReportFiles {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "report written to {} (runs in {})",
+            self.report.display(),
+            self.runs.display()
+        )
+    }
+}
+
+/// Plans every task of the suite with every seed under both constraint settings and writes
+/// the report.
+pub fn table3_command(
+    c: &Table3Command,
+    each: &mut dyn FnMut(&Table3Event),
+) -> Result<ReportFiles, CommandError> {
+    at_least_one("seeds", c.seeds as usize)?;
+    let suite = Suite::load(&c.suite)?;
+    let mut runs: Vec<Run> = Vec::new();
+    for constraints in Constraints::ALL {
+        each(&Table3Event::Constraints(constraints));
+        for path in &suite.scenarios {
+            let scenario = Scenario::load(path)?;
+            let mine = run_seeds(&scenario.problem, constraints, &Uniform, c.seeds);
+            let task = scenario.task().name.clone();
+            each(&Table3Event::Task(Summary::of(&mine), task));
+            runs.extend(mine);
+        }
+    }
+    let md = table3::markdown(&runs, c.seeds, &c.command_line);
+    let raw = write_report(&c.out, &md, &runs)?;
+    Ok(ReportFiles {
+        report: c.out.clone(),
+        runs: raw,
+    })
+}
+
+/// What `table1` does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table1Command {
+    /// The model of the learned search.
+    pub model: PathBuf,
+    /// What to run.
+    pub settings: Table1Settings,
+    /// The Markdown report (the runs go beside it as `.jsonl`).
+    pub out: PathBuf,
+    /// The command line, written into the report.
+    pub command_line: String,
+}
+
+/// Progress of `table1`.
+pub enum Table1Event<'a> {
+    /// The test tasks of one length are drawn.
+    Tasks(&'a TestTasks),
+    /// A task was planned by every guide.
+    Runs(&'a [Table1Run]),
+}
+
+impl fmt::Display for Table1Event<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Table1Event::Tasks(set) => write!(
+                f,
+                "{} segments: {} test tasks ({} seeds passed over: no complete legal sequence)",
+                set.segments,
+                set.tasks.len(),
+                set.skipped
+            ),
+            Table1Event::Runs(runs) => {
+                let lines: Vec<String> = runs
+                    .iter()
+                    .map(|r| {
+                        format!(
+                            "T = {:>3} task {:>2} {:>9}: {:?} after {:>2} evaluations, {:.2} s",
+                            r.steps,
+                            r.motion_seed % 1000,
+                            r.model,
+                            r.run.status,
+                            r.run.evaluations,
+                            r.run.time_s
+                        )
+                    })
+                    .collect();
+                write!(f, "{}", lines.join("\n"))
+            }
+        }
+    }
+}
+
+/// Draws the test tasks, plans each with the untrained and the learned search, and writes the
+/// report.
+pub fn table1_command(
+    c: &Table1Command,
+    each: &mut dyn FnMut(&Table1Event),
+) -> Result<ReportFiles, CommandError> {
+    let started = Instant::now();
+    let probe = composite_task(&c.settings.scenario, 1, 0)?;
+    let learned = load_guide(&c.model, &[&probe])?;
+    let guides = [
+        NamedGuide {
+            name: "untrained",
+            guide: &Uniform,
+        },
+        NamedGuide {
+            name: "trained",
+            guide: &learned,
+        },
+    ];
+    let sets = test_tasks(&c.settings)?;
+    for set in &sets {
+        each(&Table1Event::Tasks(set));
+    }
+    let runs = run_table1(&c.settings, &sets, &guides, &mut |r| {
+        each(&Table1Event::Runs(r))
+    });
+    let notes = model_notes(c, &learned, started.elapsed().as_secs_f64());
+    let md = table1::markdown(&runs, &sets, &c.settings, &notes, &c.command_line);
+    let raw = write_report(&c.out, &md, &runs)?;
+    Ok(ReportFiles {
+        report: c.out.clone(),
+        runs: raw,
+    })
+}
+
+/// The report's paragraph on the model.
+fn model_notes(c: &Table1Command, learned: &Learned, wall_s: f64) -> String {
+    let i = &learned.model().info;
+    let collected = i.data.settings.first().cloned().unwrap_or_default();
+    format!(
+        "Model `{}`: trained on {} task searches of {} SC segments from {} ({} samples, {} positive; collected with budget {}, τ = {}), classifier validation balanced accuracy {:.3} (gate {:.3}), policy top-1 {:.3}. Whole table: {:.0} s.",
+        c.model.display(),
+        i.data.tasks,
+        collected.segments,
+        i.data.files.join(" + "),
+        i.data.samples,
+        i.data.positives,
+        collected.budget,
+        collected.temperature,
+        i.classifier.validation_accuracy,
+        i.gate,
+        i.policy_value.validation_accuracy,
+        wall_s
+    )
+}

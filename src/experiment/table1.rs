@@ -1,0 +1,218 @@
+//! Paper Table I's runs: random SC composites of several lengths (none in the training data),
+//! each planned by every guide (the untrained and the learned search).
+
+use super::{Constraints, Run};
+use crate::learn::LearnError;
+use crate::learn::tasks::{TEST_SEED_BASE, composite_task};
+use crate::plan::Problem;
+use crate::plan::mcts::{MctsSettings, plan};
+use crate::plan::modes::ModeRules;
+use crate::plan::policy::PolicyValue;
+use crate::pool;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What the table runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table1Settings {
+    /// The base scenario of the tasks.
+    pub scenario: PathBuf,
+    /// Segments per task, one row pair each (T = 48 · segments).
+    pub segments: Vec<usize>,
+    /// Tasks per length (the paper: 20).
+    pub tasks: usize,
+    /// Evaluation budget (the paper: 50).
+    pub budget: usize,
+    /// Tasks planned in parallel (each search itself runs one evaluation at a time).
+    pub workers: usize,
+}
+
+impl Default for Table1Settings {
+    fn default() -> Self {
+        Self {
+            scenario: PathBuf::from(crate::learn::tasks::BASE_SCENARIO),
+            segments: vec![1, 2, 3, 4, 6, 8],
+            tasks: 20,
+            budget: 50,
+            workers: 2,
+        }
+    }
+}
+
+/// Seeds tried per length before giving up on finding enough test tasks.
+const MAX_SEEDS: usize = 1000;
+
+/// The motion seed of test task `i` with `segments` segments (never a training seed).
+pub fn test_seed(segments: usize, i: usize) -> u64 {
+    TEST_SEED_BASE + 1000 * segments as u64 + i as u64
+}
+
+/// One planning run of the table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Table1Run {
+    /// Segments in the composite.
+    pub segments: usize,
+    /// Steps T.
+    pub steps: usize,
+    /// Which guide: "untrained" or the model's name.
+    pub model: String,
+    /// Motion seed of the task.
+    pub motion_seed: u64,
+    /// Reachability IK of the task [s] (once per task, not in `run.time_s`).
+    pub ik_s: f64,
+    /// The search.
+    pub run: Run,
+}
+
+/// A test task with its reachability solved.
+pub struct TestTask {
+    /// Motion seed.
+    pub seed: u64,
+    /// The planning problem.
+    pub problem: Problem,
+    /// Wall time of its reachability IK [s].
+    pub ik_s: f64,
+}
+
+/// The test tasks of one length: the first `tasks` motion seeds whose task has a complete
+/// legal sequence (a composite can wander where a finger reaches no region), and how many seeds
+/// were passed over.
+pub struct TestTasks {
+    /// Segments per task.
+    pub segments: usize,
+    /// The tasks in seed order.
+    pub tasks: Vec<TestTask>,
+    /// Seeds passed over: no complete legal sequence exists.
+    pub skipped: usize,
+}
+
+/// A drawn task and whether it has a complete legal sequence.
+struct Candidate {
+    task: TestTask,
+    complete: bool,
+}
+
+/// Draws the test tasks of every length (in parallel over `settings.workers`).
+pub fn test_tasks(settings: &Table1Settings) -> Result<Vec<TestTasks>, LearnError> {
+    settings
+        .segments
+        .iter()
+        .map(|&segments| test_tasks_of(settings, segments))
+        .collect()
+}
+
+/// The test tasks of one length: candidates drawn a batch of `workers` at a time, in order.
+fn test_tasks_of(settings: &Table1Settings, segments: usize) -> Result<TestTasks, LearnError> {
+    let mut set = TestTasks {
+        segments,
+        tasks: Vec::new(),
+        skipped: 0,
+    };
+    let mut i = 0;
+    while set.tasks.len() < settings.tasks && i < MAX_SEEDS {
+        let batch: Vec<usize> = (i..i + settings.workers.max(1)).collect();
+        i += batch.len();
+        let drawn = pool::map(
+            &batch,
+            batch.len(),
+            |&k| candidate(settings, segments, k),
+            |_, _| (),
+        );
+        for c in drawn {
+            let c = c?;
+            if !c.complete {
+                set.skipped += 1;
+            } else if set.tasks.len() < settings.tasks {
+                set.tasks.push(c.task);
+            }
+        }
+    }
+    Ok(set)
+}
+
+/// Test task `k` of a length, its reachability solved and its legal sequences checked.
+fn candidate(
+    settings: &Table1Settings,
+    segments: usize,
+    k: usize,
+) -> Result<Candidate, LearnError> {
+    let seed = test_seed(segments, k);
+    let problem = composite_task(&settings.scenario, segments, seed)?;
+    let t0 = Instant::now();
+    let complete = ModeRules::new(&problem.task, problem.reachability()).has_complete_sequence();
+    let ik_s = t0.elapsed().as_secs_f64();
+    Ok(Candidate {
+        task: TestTask {
+            seed,
+            problem,
+            ik_s,
+        },
+        complete,
+    })
+}
+
+/// A guide with the name its runs carry.
+#[derive(Clone, Copy)]
+pub struct NamedGuide<'a> {
+    /// "untrained" or the model's name.
+    pub name: &'a str,
+    /// The guide.
+    pub guide: &'a dyn PolicyValue,
+}
+
+/// Plans every test task with every guide, `settings.workers` tasks at a time; `done` sees
+/// each task's runs as it finishes. Returns the runs grouped by length, task, guide.
+pub fn run_table1(
+    settings: &Table1Settings,
+    sets: &[TestTasks],
+    guides: &[NamedGuide],
+    done: &mut dyn FnMut(&[Table1Run]),
+) -> Vec<Table1Run> {
+    let jobs: Vec<(usize, &TestTask)> = sets
+        .iter()
+        .flat_map(|s| s.tasks.iter().map(move |t| (s.segments, t)))
+        .collect();
+    let work =
+        |&(segments, task): &(usize, &TestTask)| plan_test_task(settings, guides, segments, task);
+    pool::map(&jobs, settings.workers, work, |_, runs| done(runs))
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+/// One test task planned by every guide (search seed 0, one evaluation at a time).
+fn plan_test_task(
+    settings: &Table1Settings,
+    guides: &[NamedGuide],
+    segments: usize,
+    task: &TestTask,
+) -> Vec<Table1Run> {
+    let problem = &task.problem;
+    let mcts = MctsSettings {
+        budget: settings.budget,
+        seed: 0,
+        threads: 1,
+        ..problem.settings().mcts.clone()
+    };
+    guides
+        .iter()
+        .map(|g| {
+            let o = plan(problem, g.guide, &mcts);
+            Table1Run {
+                segments,
+                steps: problem.task.trajectory.len(),
+                model: g.name.to_string(),
+                motion_seed: task.seed,
+                ik_s: task.ik_s,
+                run: Run::of(
+                    Constraints::Scenario,
+                    &problem.task.name,
+                    0,
+                    &o,
+                    o.times.total - o.times.ik,
+                ),
+            }
+        })
+        .collect()
+}
