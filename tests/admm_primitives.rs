@@ -62,9 +62,17 @@ fn cone_violation(plan: &ContactPlan) -> f64 {
     worst
 }
 
-/// Largest force and torque imbalance against the desired wrench, recomputed from the plan:
-/// f_des = m(a − g), τ_des = I_w α + ω × I_w ω with I_w = R I Rᵀ.
-fn balance(plan: &ContactPlan) -> (f64, f64) {
+/// Largest imbalance against the desired wrench over the steps of a plan.
+struct Imbalance {
+    /// max_t ‖Σf − f_des‖ [N].
+    force: f64,
+    /// max_t ‖Σr × f − τ_des‖ [N·m].
+    torque: f64,
+}
+
+/// The imbalance recomputed from the plan: f_des = m(a − g), τ_des = I_w α + ω × I_w ω with
+/// I_w = R I Rᵀ.
+fn balance(plan: &ContactPlan) -> Imbalance {
     let m = plan.object.mass;
     let inertia = Matrix3::from_fn(|i, j| plan.object.inertia[i][j]);
     let g = v(&plan.object.gravity);
@@ -90,7 +98,10 @@ fn balance(plan: &ContactPlan) -> (f64, f64) {
         fmax = fmax.max((f - f_des).norm());
         tmax = tmax.max((t - t_des).norm());
     }
-    (fmax, tmax)
+    Imbalance {
+        force: fmax,
+        torque: tmax,
+    }
 }
 
 #[test]
@@ -124,7 +135,8 @@ fn hand_picked_sequences_are_feasible_and_physically_consistent() {
         } else {
             assert_eq!(e.admm_status, AdmmStatus::Converged, "{name}");
         }
-        let (fres, tres) = balance(&plan);
+        let imbalance = balance(&plan);
+        let (fres, tres) = (imbalance.force, imbalance.torque);
         assert!(fres <= 1e-6, "{name}: force residual {fres}");
         assert!(tres <= 1e-6, "{name}: torque residual {tres}");
         // Clarabel's feasibility tolerance is 1e-8 (relative); 1e-6 N is far below any force

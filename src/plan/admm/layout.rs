@@ -48,16 +48,29 @@ pub(crate) struct GroundSlot {
 /// All unknowns of one step.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct StepSlots {
+    /// The fingers in contact.
     pub fingers: Vec<FingerSlot>,
+    /// The ground contacts.
     pub ground: Vec<GroundSlot>,
     /// The variables of this step: `vars.start .. vars.end`.
     pub vars: Range<usize>,
 }
 
+/// The world forces of one step, in the order of its slots [N].
+#[derive(Debug, Clone)]
+pub(crate) struct StepForces {
+    /// One per finger slot.
+    pub fingers: Vec<Vector3<f64>>,
+    /// One per ground slot.
+    pub ground: Vec<Vector3<f64>>,
+}
+
 /// The whole variable layout of one (task, sequence) pair.
 #[derive(Debug, Clone)]
 pub(crate) struct Layout {
+    /// The unknowns of every step.
     pub steps: Vec<StepSlots>,
+    /// Blocks of constant region: one location variable (2 coordinates) each.
     pub blocks: Vec<Block>,
     /// Number of force variables.
     pub n: usize,
@@ -65,17 +78,22 @@ pub(crate) struct Layout {
     pub rotations: Vec<Matrix3<f64>>,
 }
 
-impl Layout {
-    /// Lays out the variables of `seq` (checked against `task` beforehand).
-    pub fn new(task: &Task, seq: &ContactSequence) -> Self {
+/// Blocks of one sequence and the block each finger is in at every step.
+struct BlockMap {
+    /// Maximal runs of one finger on one region, in order of their first step.
+    blocks: Vec<Block>,
+    /// `block_of[t][c]`: the block finger c is in at step t (`None` when free).
+    block_of: Vec<Vec<Option<usize>>>,
+}
+
+impl BlockMap {
+    /// Splits every finger's regions over the steps into maximal runs of one region.
+    fn new(task: &Task, seq: &ContactSequence) -> Self {
         let d = task.trajectory.timing.mode_steps;
-        let n_steps = task.trajectory.len();
         let n_fingers = task.fingers.len();
-        // Blocks: maximal runs of one finger on one region.
         let mut blocks: Vec<Block> = Vec::new();
         let mut open: Vec<Option<usize>> = vec![None; n_fingers];
-        // block_of[t][c]: the block finger c is in at step t.
-        let mut block_of = vec![vec![None; n_fingers]; n_steps];
+        let mut block_of = vec![vec![None; n_fingers]; task.trajectory.len()];
         for (t, row) in block_of.iter_mut().enumerate() {
             for (c, cell) in row.iter_mut().enumerate() {
                 let region = seq.region_at(c, t, d);
@@ -101,41 +119,24 @@ impl Layout {
                 *cell = Some(idx);
             }
         }
+        Self { blocks, block_of }
+    }
+}
+
+impl Layout {
+    /// Lays out the variables of `seq` (checked against `task` beforehand).
+    pub fn new(task: &Task, seq: &ContactSequence) -> Self {
+        let BlockMap { blocks, block_of } = BlockMap::new(task, seq);
         let mut n = 0;
-        let mut steps = Vec::with_capacity(n_steps);
-        let mut rotations = Vec::with_capacity(n_steps);
+        let mut steps = Vec::with_capacity(block_of.len());
+        let mut rotations = Vec::with_capacity(block_of.len());
         for (t, row) in block_of.iter().enumerate() {
             let rot = *task.trajectory.steps[t]
                 .pose
                 .rotation
                 .to_rotation_matrix()
                 .matrix();
-            let start = n;
-            let mut slots = StepSlots::default();
-            for (c, cell) in row.iter().enumerate() {
-                if let Some(block) = *cell {
-                    let region = task.region(blocks[block].region).expect("checked sequence");
-                    slots.fingers.push(FingerSlot {
-                        finger: c,
-                        block,
-                        var: n,
-                        normal: rot * region.normal,
-                        tangents: [rot * region.tangents[0], rot * region.tangents[1]],
-                    });
-                    n += 3;
-                }
-            }
-            for g in &task.ground_contacts[t] {
-                let sliding = g.sliding.map(|s| Vector3::z() - s * task.ground.mu);
-                slots.ground.push(GroundSlot {
-                    lever: g.lever,
-                    var: n,
-                    sliding,
-                });
-                n += if sliding.is_some() { 1 } else { 3 };
-            }
-            slots.vars = start..n;
-            steps.push(slots);
+            steps.push(step_slots(task, &blocks, row, rot, t, &mut n));
             rotations.push(rot);
         }
         Self {
@@ -164,7 +165,7 @@ impl Layout {
     }
 
     /// The world force of every finger slot and ground slot at step `t` from the variables.
-    pub fn forces(&self, t: usize, z: &[f64]) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+    pub fn forces(&self, t: usize, z: &[f64]) -> StepForces {
         let s = &self.steps[t];
         let v3 = |i: usize| Vector3::new(z[i], z[i + 1], z[i + 2]);
         let fingers = s.fingers.iter().map(|f| v3(f.var)).collect();
@@ -176,6 +177,44 @@ impl Layout {
                 None => v3(g.var),
             })
             .collect();
-        (fingers, ground)
+        StepForces { fingers, ground }
     }
+}
+
+/// The slots of step `t` (finger `c` in block `row[c]`, rotation `rot`), their variables
+/// numbered from `*n` on; advances `*n` past them.
+fn step_slots(
+    task: &Task,
+    blocks: &[Block],
+    row: &[Option<usize>],
+    rot: Matrix3<f64>,
+    t: usize,
+    n: &mut usize,
+) -> StepSlots {
+    let start = *n;
+    let mut slots = StepSlots::default();
+    for (c, cell) in row.iter().enumerate() {
+        if let Some(block) = *cell {
+            let region = task.region(blocks[block].region).expect("checked sequence");
+            slots.fingers.push(FingerSlot {
+                finger: c,
+                block,
+                var: *n,
+                normal: rot * region.normal,
+                tangents: [rot * region.tangents[0], rot * region.tangents[1]],
+            });
+            *n += 3;
+        }
+    }
+    for g in &task.ground_contacts[t] {
+        let sliding = g.sliding.map(|s| Vector3::z() - s * task.ground.mu);
+        slots.ground.push(GroundSlot {
+            lever: g.lever,
+            var: *n,
+            sliding,
+        });
+        *n += if sliding.is_some() { 1 } else { 3 };
+    }
+    slots.vars = start..*n;
+    slots
 }

@@ -24,45 +24,34 @@ use crate::task::Task;
 use layout::Layout;
 use nalgebra::{Point2, Vector3};
 use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
 use zstep::SubproblemFailure;
 
 /// ADMM settings, the `[planner.admm]` table of a scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdmmSettings {
-    /// Initial penalty ρ on the torque coupling (default 1e7: on the five Table II
-    /// primitives with hand-picked sequences, ρ = 1e6 needed 1–5 iterations and ρ = 1e7 1–5,
-    /// four of them in one; see the closing note of the ADMM issue).
+    /// Initial penalty ρ on the torque coupling (default 1e7, chosen on hand-picked feasible
+    /// sequences of the five Table II primitives: fewest iterations).
     pub rho: f64,
     /// Adapt ρ (default true): as in augmented-Lagrangian methods, ρ grows by `rho_factor`
     /// whenever an iteration fails to shrink the torque residual by the factor `decrease`.
-    /// (Residual balancing against the dual residual was tried first and measured worse: the
-    /// torque residual lives on a scale of 1e-6 N·m and the dual residual on ρ times that,
-    /// so balancing drove ρ down and the sliding task stalled at 2e-5 N·m after 50
-    /// iterations.)
+    /// (Not residual balancing: the dual residual is ρ times the torque scale, so balancing
+    /// drives ρ down.)
     pub adapt_rho: bool,
     /// Required shrink factor of the torque residual per iteration (default 0.25).
     pub decrease: f64,
     /// Factor ρ grows by (default 10).
     pub rho_factor: f64,
-    /// Largest ρ (default 1e9; all five primitives still solve at ρ = 1e9).
+    /// Largest ρ (default 1e9).
     pub rho_max: f64,
-    /// Iterations at the largest ρ without enough decrease before giving up (default 25: with
-    /// 3, sequences the ADMM balances in 12–16 iterations were given up after 6, among them
-    /// the second one the learned search tried on a T = 192 test task it then failed; with 10,
-    /// a T = 96 sequence that balances after 17 iterations was given up after 14, still within
-    /// D ≤ 0.03 but 2.0° off instead of 0.3°. On Table I with the shipped model, 25 instead of
-    /// 10 kept the trained search's evaluations (1.10 instead of 1.20 at T = 144, 5.40 instead
-    /// of 9.45 at T = 288) and cut its worst plan errors from 2.0°, 9.8° and 16.6° to 0.6°,
-    /// 1.1° and 1.9° at T = 96, 144 and 192, for 1.9 times the time of the whole table (343 s
-    /// against 184 s); 50 gave the trained search the same evaluations and errors at
-    /// T = 48–192 in 1.6 times the time of 25.
+    /// Iterations in a row at the largest ρ without enough decrease before giving up as
+    /// `Stalled` (default 25): some sequences balance only slowly, and giving them up early
+    /// leaves plans off balance and far from the goal (`tests/admm_stall.rs`).
     pub stall_iterations: usize,
     /// Stop at the first iterate whose torque residual is within tolerance even if the
     /// locations are still moving (default true): the search needs feasibility, not the
-    /// cheapest locations, and with ρ large the locations settle slowly (measured on the
-    /// rotating task, a finger pair −x/top: torque within 1e-6 N·m after 4 iterations, the
-    /// locations still moving 0.5 mm per iteration after 8).
+    /// cheapest locations, and with ρ large the locations settle slowly.
     pub stop_when_feasible: bool,
     /// Iteration limit (default 50).
     pub max_iterations: usize,
@@ -71,14 +60,16 @@ pub struct AdmmSettings {
     pub torque_tolerance: f64,
     /// … and no location moved more than this in the last iteration [m] (default 1e-5).
     pub location_tolerance: f64,
-    /// Forces are kept in cones narrowed to (1 − margin)·μ (default 0).
+    /// Forces are kept in cones narrowed to (1 − margin)·μ (default 0.3, chosen from
+    /// simulations; 0 is the paper's problem).
     pub friction_margin: f64,
-    /// Least normal force of every ground contact [N] (default 0).
+    /// Least normal force of every ground contact [N] (default 1, chosen from simulations;
+    /// 0 is the paper's problem).
     pub min_ground_normal: f64,
     /// Bound on every component of a finger force [N] (default 10).
     pub max_force: f64,
     /// Gap and feasibility tolerance of every clarabel solve (default 1e-8, clarabel's own;
-    /// 1e-10 measured 2–4 times slower for no change in D on the primitives).
+    /// tighter costs time for no change in D).
     pub solver_tolerance: f64,
     /// Weight of ‖f_e‖² for ground forces, which cost 4 leaves free; a small value makes the
     /// z-update strictly convex (default 1e-4).
@@ -164,12 +155,21 @@ pub enum AdmmStatus {
 /// State carried from one solve to another of a similar sequence.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct WarmStart {
-    /// Locations of earlier blocks: (block, region coordinates [m]).
-    pub locations: Vec<(Block, [f64; 2])>,
+    /// Locations of earlier blocks.
+    pub locations: Vec<WarmLocation>,
     /// Scaled duals per step.
     pub duals: Vec<[f64; 3]>,
     /// Penalty reached.
     pub rho: f64,
+}
+
+/// The location of one block in a [`WarmStart`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WarmLocation {
+    /// The block.
+    pub block: Block,
+    /// Its region coordinates [m].
+    pub uv: [f64; 2],
 }
 
 /// Residuals after one ADMM iteration.
@@ -221,109 +221,257 @@ pub fn solve(
     settings: &AdmmSettings,
     warm: Option<&WarmStart>,
 ) -> AdmmSolution {
-    let layout = Layout::new(task, seq);
-    let steps = task.trajectory.len();
-    let mut x: Vec<Point2<f64>> = layout
-        .blocks
-        .iter()
-        .map(|b| {
-            warm.and_then(|w| w.locations.iter().find(|(wb, _)| wb == b))
-                .map_or(Point2::origin(), |(_, p)| Point2::new(p[0], p[1]))
-        })
-        .collect();
-    let mut u: Vec<Vector3<f64>> = (0..steps)
-        .map(|t| {
-            warm.and_then(|w| w.duals.get(t))
-                .map_or(Vector3::zeros(), |d| Vector3::from(*d))
-        })
-        .collect();
-    let mut rho = warm.map_or(settings.rho, |w| w.rho).max(f64::MIN_POSITIVE);
-    let mut z = vec![0.0; layout.n];
-    let mut status = AdmmStatus::IterationLimit;
+    let admm = Admm {
+        task,
+        layout: Layout::new(task, seq),
+        settings,
+    };
+    let mut iterate = Iterate::start(&admm.layout, task.trajectory.len(), settings, warm);
     let mut trace = Vec::new();
-    let mut previous = f64::INFINITY;
-    let mut stalled = 0;
-    for _ in 0..settings.max_iterations {
-        let levers = levers(task, &layout, &x);
-        z = match zstep::solve(task, &layout, &levers, &u, rho, settings) {
-            Ok(z) => z,
-            Err(f) => {
-                status = failure(f);
-                break;
+    let status = admm.run(&mut iterate, &mut trace);
+    assemble(task, &admm.layout, iterate, status, trace)
+}
+
+/// What stays fixed during a run: the task, its variable layout and the settings.
+struct Admm<'a> {
+    task: &'a Task,
+    layout: Layout,
+    settings: &'a AdmmSettings,
+}
+
+impl Admm<'_> {
+    /// Iterates from `it` until a stopping test or a failure ends the run, or the iteration
+    /// limit; records every iteration in `trace`.
+    fn run(&self, it: &mut Iterate, trace: &mut Vec<IterationRecord>) -> AdmmStatus {
+        let mut penalty = Penalty::new();
+        for _ in 0..self.settings.max_iterations {
+            if let ControlFlow::Break(status) = self.iteration(it, &mut penalty, trace) {
+                return status;
             }
-        };
-        let x_new = match xstep::solve(task, &layout, &z, &u, rho, settings.solver_tolerance) {
-            Ok(x) => x,
-            Err(f) => {
-                status = failure(f);
-                break;
-            }
-        };
-        let g_old = torque_residuals(task, &layout, &x, &z);
-        let g = torque_residuals(task, &layout, &x_new, &z);
-        let dx = x
+        }
+        AdmmStatus::IterationLimit
+    }
+
+    /// One ADMM iteration: z-update, x-update, residuals, dual update, stopping test,
+    /// penalty adaptation. Breaks with the status when the run ends here.
+    fn iteration(
+        &self,
+        it: &mut Iterate,
+        penalty: &mut Penalty,
+        trace: &mut Vec<IterationRecord>,
+    ) -> ControlFlow<AdmmStatus> {
+        it.z = self.z_update(it)?;
+        let x_new = self.x_update(it)?;
+        let r = Residuals::new(self.task, &self.layout, &it.x, &x_new, &it.z);
+        it.x = x_new;
+        dual_update(&mut it.u, &r.g);
+        let record = r.record(it.rho);
+        if !record.torque_residual.is_finite() {
+            return ControlFlow::Break(AdmmStatus::NumericalFailure);
+        }
+        trace.push(record);
+        stopping_test(self.settings, &record)?;
+        penalty.adapt(self.settings, record.torque_residual, it)
+    }
+
+    /// z ← argmin g(z) + ρ/2 ‖G(x, z) + u‖² at the current locations.
+    fn z_update(&self, it: &Iterate) -> ControlFlow<AdmmStatus, Vec<f64>> {
+        let (task, layout) = (self.task, &self.layout);
+        let levers = levers(task, layout, &it.x);
+        let z = zstep::solve(task, layout, &levers, &it.u, it.rho, self.settings);
+        ended(z)
+    }
+
+    /// x ← argmin f(x) + ρ/2 ‖G(x, z) + u‖² at the current forces.
+    fn x_update(&self, it: &Iterate) -> ControlFlow<AdmmStatus, Vec<Point2<f64>>> {
+        let tolerance = self.settings.solver_tolerance;
+        let x = xstep::solve(self.task, &self.layout, &it.z, &it.u, it.rho, tolerance);
+        ended(x)
+    }
+}
+
+/// The ADMM's variables: locations x, forces z, scaled duals u and the penalty ρ.
+struct Iterate {
+    /// Region coordinates of every block [m].
+    x: Vec<Point2<f64>>,
+    /// Force variables of every step [N].
+    z: Vec<f64>,
+    /// Scaled dual of every step's torque coupling [N·m].
+    u: Vec<Vector3<f64>>,
+    /// Penalty ρ.
+    rho: f64,
+}
+
+impl Iterate {
+    /// Locations and duals from `warm` where it has them (the region centre and 0
+    /// otherwise), no forces yet, ρ from `warm` or the settings.
+    fn start(
+        layout: &Layout,
+        steps: usize,
+        settings: &AdmmSettings,
+        warm: Option<&WarmStart>,
+    ) -> Self {
+        let x = layout
+            .blocks
             .iter()
-            .zip(&x_new)
+            .map(|b| {
+                warm.and_then(|w| w.locations.iter().find(|l| l.block == *b))
+                    .map_or(Point2::origin(), |l| Point2::new(l.uv[0], l.uv[1]))
+            })
+            .collect();
+        let u = (0..steps)
+            .map(|t| {
+                warm.and_then(|w| w.duals.get(t))
+                    .map_or(Vector3::zeros(), |d| Vector3::from(*d))
+            })
+            .collect();
+        let rho = warm.map_or(settings.rho, |w| w.rho).max(f64::MIN_POSITIVE);
+        Self {
+            x,
+            z: vec![0.0; layout.n],
+            u,
+            rho,
+        }
+    }
+}
+
+/// The sub-problem's answer, or the status a failed sub-problem ends the run with.
+fn ended<T>(result: Result<T, SubproblemFailure>) -> ControlFlow<AdmmStatus, T> {
+    match result {
+        Ok(v) => ControlFlow::Continue(v),
+        Err(f) => ControlFlow::Break(f.into()),
+    }
+}
+
+impl From<SubproblemFailure> for AdmmStatus {
+    fn from(f: SubproblemFailure) -> Self {
+        match f {
+            SubproblemFailure::Infeasible => AdmmStatus::Infeasible,
+            SubproblemFailure::Numerical => AdmmStatus::NumericalFailure,
+        }
+    }
+}
+
+/// The residuals of one iteration, from the new forces z⁺ and the old and new locations.
+struct Residuals {
+    /// G_t(x⁺, z⁺) per step [N·m].
+    g: Vec<Vector3<f64>>,
+    /// G_t(x, z⁺) per step [N·m].
+    g_old: Vec<Vector3<f64>>,
+    /// max_b ‖x⁺_b − x_b‖ [m].
+    location_change: f64,
+}
+
+impl Residuals {
+    fn new(
+        task: &Task,
+        layout: &Layout,
+        x: &[Point2<f64>],
+        x_new: &[Point2<f64>],
+        z: &[f64],
+    ) -> Self {
+        let g_old = torque_residuals(task, layout, x, z);
+        let g = torque_residuals(task, layout, x_new, z);
+        let location_change = x
+            .iter()
+            .zip(x_new)
             .map(|(a, b)| (a - b).norm())
             .fold(0.0, f64::max);
-        x = x_new;
-        for (ut, gt) in u.iter_mut().zip(&g) {
-            *ut += gt;
+        Self {
+            g,
+            g_old,
+            location_change,
         }
-        let worst = g.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        if !worst.is_finite() {
-            status = AdmmStatus::NumericalFailure;
-            break;
-        }
-        let s = rho
-            * g.iter()
-                .zip(&g_old)
-                .map(|(a, b)| (a - b).norm_squared())
-                .sum::<f64>()
-                .sqrt();
-        trace.push(IterationRecord {
-            torque_residual: worst,
-            dual_residual: s,
-            location_change: dx,
+    }
+
+    /// The iteration's record at penalty ρ: max_t ‖G_t‖, the dual residual
+    /// ρ‖G(x⁺, z⁺) − G(x, z⁺)‖ and the location change.
+    fn record(&self, rho: f64) -> IterationRecord {
+        let dual = self
+            .g
+            .iter()
+            .zip(&self.g_old)
+            .map(|(a, b)| (a - b).norm_squared())
+            .sum::<f64>()
+            .sqrt();
+        IterationRecord {
+            torque_residual: largest_norm(&self.g),
+            dual_residual: rho * dual,
+            location_change: self.location_change,
             rho,
-        });
-        if worst <= settings.torque_tolerance {
-            if dx <= settings.location_tolerance {
-                status = AdmmStatus::Converged;
-                break;
-            }
-            if settings.stop_when_feasible {
-                status = AdmmStatus::Feasible;
-                break;
-            }
         }
-        // ρ grows (and a stall is counted) only while the torque is not yet balanced.
-        let slow = worst > settings.torque_tolerance && worst > settings.decrease * previous;
-        stalled = if slow && rho >= settings.rho_max {
-            stalled + 1
+    }
+}
+
+/// max_t ‖v_t‖ (0 for none).
+fn largest_norm(v: &[Vector3<f64>]) -> f64 {
+    v.iter().map(|v| v.norm()).fold(0.0, f64::max)
+}
+
+/// u ← u + G(x⁺, z⁺).
+fn dual_update(u: &mut [Vector3<f64>], g: &[Vector3<f64>]) {
+    for (ut, gt) in u.iter_mut().zip(g) {
+        *ut += gt;
+    }
+}
+
+/// Ends the run once the torque is balanced: `Converged` if the locations also settled,
+/// `Feasible` if they still move and `stop_when_feasible` is set.
+fn stopping_test(settings: &AdmmSettings, r: &IterationRecord) -> ControlFlow<AdmmStatus> {
+    if r.torque_residual <= settings.torque_tolerance {
+        if r.location_change <= settings.location_tolerance {
+            return ControlFlow::Break(AdmmStatus::Converged);
+        }
+        if settings.stop_when_feasible {
+            return ControlFlow::Break(AdmmStatus::Feasible);
+        }
+    }
+    ControlFlow::Continue(())
+}
+
+/// Penalty adaptation: what it remembers between iterations.
+struct Penalty {
+    /// The previous iteration's torque residual [N·m].
+    previous: f64,
+    /// Iterations in a row at the largest ρ without enough decrease.
+    stalled: usize,
+}
+
+impl Penalty {
+    fn new() -> Self {
+        Self {
+            previous: f64::INFINITY,
+            stalled: 0,
+        }
+    }
+
+    /// Counts a stall and raises ρ (rescaling u = y/ρ) when the torque residual `worst` did
+    /// not shrink by the factor `decrease`; both only while the torque is not yet balanced.
+    /// Breaks with `Stalled` after `stall_iterations` stalls in a row.
+    fn adapt(
+        &mut self,
+        settings: &AdmmSettings,
+        worst: f64,
+        it: &mut Iterate,
+    ) -> ControlFlow<AdmmStatus> {
+        let slow = worst > settings.torque_tolerance && worst > settings.decrease * self.previous;
+        self.stalled = if slow && it.rho >= settings.rho_max {
+            self.stalled + 1
         } else {
             0
         };
-        if stalled >= settings.stall_iterations {
-            status = AdmmStatus::Stalled;
-            break;
+        if self.stalled >= settings.stall_iterations {
+            return ControlFlow::Break(AdmmStatus::Stalled);
         }
         if settings.adapt_rho && slow {
-            let new_rho = (rho * settings.rho_factor).min(settings.rho_max);
-            for ut in u.iter_mut() {
-                *ut *= rho / new_rho;
+            let new_rho = (it.rho * settings.rho_factor).min(settings.rho_max);
+            for ut in it.u.iter_mut() {
+                *ut *= it.rho / new_rho;
             }
-            rho = new_rho;
+            it.rho = new_rho;
         }
-        previous = worst;
-    }
-    assemble(task, &layout, x, z, u, rho, status, trace)
-}
-
-fn failure(f: SubproblemFailure) -> AdmmStatus {
-    match f {
-        SubproblemFailure::Infeasible => AdmmStatus::Infeasible,
-        SubproblemFailure::Numerical => AdmmStatus::NumericalFailure,
+        self.previous = worst;
+        ControlFlow::Continue(())
     }
 }
 
@@ -351,13 +499,13 @@ fn torque_residuals(
 ) -> Vec<Vector3<f64>> {
     (0..layout.steps.len())
         .map(|t| {
-            let (fingers, ground) = layout.forces(t, z);
+            let forces = layout.forces(t, z);
             let s = &layout.steps[t];
             let mut g = -task.wrenches[t].1;
-            for (slot, f) in s.fingers.iter().zip(&fingers) {
+            for (slot, f) in s.fingers.iter().zip(&forces.fingers) {
                 g += layout.lever(task, slot.block, &x[slot.block], t).cross(f);
             }
-            for (slot, f) in s.ground.iter().zip(&ground) {
+            for (slot, f) in s.ground.iter().zip(&forces.ground) {
                 g += slot.lever.cross(f);
             }
             g
@@ -365,17 +513,16 @@ fn torque_residuals(
         .collect()
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The solution from the last iterate: per-finger forces and contact points, ground forces,
+/// residuals and the warm start.
 fn assemble(
     task: &Task,
     layout: &Layout,
-    x: Vec<Point2<f64>>,
-    z: Vec<f64>,
-    u: Vec<Vector3<f64>>,
-    rho: f64,
+    it: Iterate,
     status: AdmmStatus,
     trace: Vec<IterationRecord>,
 ) -> AdmmSolution {
+    let Iterate { x, z, u, rho } = it;
     let n_fingers = task.fingers.len();
     let steps = layout.steps.len();
     let mut finger_forces = vec![vec![Vector3::zeros(); n_fingers]; steps];
@@ -383,28 +530,28 @@ fn assemble(
     let mut ground_forces = Vec::with_capacity(steps);
     let mut force_residual: f64 = 0.0;
     for (t, s) in layout.steps.iter().enumerate() {
-        let (fingers, ground) = layout.forces(t, &z);
-        for (slot, f) in s.fingers.iter().zip(&fingers) {
+        let forces = layout.forces(t, &z);
+        for (slot, f) in s.fingers.iter().zip(&forces.fingers) {
             finger_forces[t][slot.finger] = *f;
             let region = task
                 .region(layout.blocks[slot.block].region)
                 .expect("checked");
             finger_locations[t][slot.finger] = Some(region.point(&x[slot.block]));
         }
-        let total: Vector3<f64> = fingers.iter().chain(&ground).sum();
+        let total: Vector3<f64> = forces.fingers.iter().chain(&forces.ground).sum();
         force_residual = force_residual.max((total - task.wrenches[t].0).norm());
-        ground_forces.push(ground);
+        ground_forces.push(forces.ground);
     }
-    let torque_residual = torque_residuals(task, layout, &x, &z)
-        .iter()
-        .map(|g| g.norm())
-        .fold(0.0, f64::max);
+    let torque_residual = largest_norm(&torque_residuals(task, layout, &x, &z));
     let warm = WarmStart {
         locations: layout
             .blocks
             .iter()
-            .cloned()
-            .zip(x.iter().map(|p| [p.x, p.y]))
+            .zip(&x)
+            .map(|(b, p)| WarmLocation {
+                block: b.clone(),
+                uv: [p.x, p.y],
+            })
             .collect(),
         duals: u.iter().map(|v| [v.x, v.y, v.z]).collect(),
         rho,
@@ -475,12 +622,13 @@ mod tests {
                     }
                     // z-update matrix.
                     let mut bz = -task.wrenches[t].1;
-                    for (row, var, coeff) in zstep::torque_rows(&layout, step_levers, t) {
-                        bz[row] += coeff * z[var];
+                    for e in zstep::torque_rows(&layout, step_levers, t) {
+                        bz[e.row] += e.coeff * z[e.var];
                     }
                     // x-update affine map.
-                    let (terms, g0) = xstep::affine_torque(&task, &layout, &z, t);
-                    let kx = terms.iter().fold(g0, |acc, (b, k)| acc + k * x[*b].coords);
+                    let affine = xstep::affine_torque(&task, &layout, &z, t);
+                    let kx = (affine.terms.iter())
+                        .fold(affine.g0, |acc, term| acc + term.k * x[term.block].coords);
                     let scale = 1.0 + direct.norm();
                     assert!((bz - direct).norm() < 1e-12 * scale, "{name} t={t}: B z");
                     assert!((kx - direct).norm() < 1e-12 * scale, "{name} t={t}: K x");

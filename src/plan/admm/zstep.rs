@@ -11,9 +11,10 @@
 //! one factorisation pattern, one call per ADMM iteration.
 
 use super::AdmmSettings;
-use super::csc::Triplets;
-use super::layout::Layout;
+use super::csc::{Rows, Triplets};
+use super::layout::{Layout, StepSlots};
 use crate::task::Task;
+use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
@@ -21,20 +22,30 @@ use nalgebra::Vector3;
 use std::collections::HashMap;
 
 /// How a sub-problem failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub(crate) enum SubproblemFailure {
     /// Clarabel proved the constraints infeasible.
+    #[error("clarabel proved the sub-problem infeasible")]
     Infeasible,
     /// Clarabel stopped without a usable answer.
+    #[error("clarabel stopped without a usable answer")]
     Numerical,
 }
 
-/// Sparse torque map of one step: (row 0..3, variable, coefficient) with B_t z the torque.
-pub(crate) fn torque_rows(
-    layout: &Layout,
-    levers: &[Vector3<f64>],
-    t: usize,
-) -> Vec<(usize, usize, f64)> {
+/// One entry of a step's torque map B_t: torque component `row` (0..3) gains `coeff` per unit
+/// of force variable `var`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TorqueEntry {
+    /// Torque component (x, y, z).
+    pub row: usize,
+    /// Force variable.
+    pub var: usize,
+    /// Lever-arm coefficient [m].
+    pub coeff: f64,
+}
+
+/// The sparse torque map B_t of step t (B_t z is the torque) for finger levers `levers`.
+pub(crate) fn torque_rows(layout: &Layout, levers: &[Vector3<f64>], t: usize) -> Vec<TorqueEntry> {
     let s = &layout.steps[t];
     let mut rows = Vec::with_capacity(9 * (s.fingers.len() + s.ground.len()));
     let mut cross = |r: &Vector3<f64>, var: usize, dir: Option<Vector3<f64>>| {
@@ -44,7 +55,11 @@ pub(crate) fn torque_rows(
                 for i in 0..3 {
                     for j in 0..3 {
                         if k[(i, j)] != 0.0 {
-                            rows.push((i, var + j, k[(i, j)]));
+                            rows.push(TorqueEntry {
+                                row: i,
+                                var: var + j,
+                                coeff: k[(i, j)],
+                            });
                         }
                     }
                 }
@@ -52,7 +67,11 @@ pub(crate) fn torque_rows(
             Some(d) => {
                 let col = k * d;
                 for i in 0..3 {
-                    rows.push((i, var, col[i]));
+                    rows.push(TorqueEntry {
+                        row: i,
+                        var,
+                        coeff: col[i],
+                    });
                 }
             }
         }
@@ -96,6 +115,261 @@ fn step_key(
     key
 }
 
+/// What the z-update is built from.
+struct Inputs<'a> {
+    task: &'a Task,
+    layout: &'a Layout,
+    /// `levers[t][k]`: lever of finger slot k at step t [m].
+    levers: &'a [Vec<Vector3<f64>>],
+    /// Scaled duals per step [N·m].
+    u: &'a [Vector3<f64>],
+    /// Penalty ρ.
+    rho: f64,
+    settings: &'a AdmmSettings,
+}
+
+/// A step solved in the reduced problem, whose variables there start at `offset`: the step's
+/// force variables, then its 3 torque variables w_t.
+#[derive(Debug, Clone, Copy)]
+struct DistinctStep {
+    step: usize,
+    offset: usize,
+}
+
+/// The reduced problem: each distinct step once, and which one every step takes its forces
+/// from.
+struct Reduction {
+    distinct: Vec<DistinctStep>,
+    /// Per step, its index in `distinct`.
+    copy_of: Vec<usize>,
+    /// Number of variables of the reduced problem.
+    n: usize,
+}
+
+impl Reduction {
+    /// Groups the steps by their [`step_key`].
+    fn new(inputs: &Inputs) -> Self {
+        let Inputs {
+            task,
+            layout,
+            levers,
+            u,
+            ..
+        } = inputs;
+        let mut seen: HashMap<Vec<u64>, usize> = HashMap::new();
+        let mut copy_of = Vec::with_capacity(u.len());
+        let mut distinct: Vec<DistinctStep> = Vec::new();
+        let mut n = 0;
+        for t in 0..u.len() {
+            let key = step_key(task, layout, &levers[t], &u[t], t);
+            let k = *seen.entry(key).or_insert_with(|| {
+                distinct.push(DistinctStep { step: t, offset: n });
+                n += layout.steps[t].vars.len() + 3;
+                distinct.len() - 1
+            });
+            copy_of.push(k);
+        }
+        Self {
+            distinct,
+            copy_of,
+            n,
+        }
+    }
+
+    /// The force variables of every step from the solution of the reduced problem.
+    fn expand(&self, layout: &Layout, reduced: &[f64]) -> Vec<f64> {
+        let mut z = vec![0.0; layout.n];
+        for (s, &k) in layout.steps.iter().zip(&self.copy_of) {
+            let offset = self.distinct[k].offset;
+            z[s.vars.clone()].copy_from_slice(&reduced[offset..offset + s.vars.len()]);
+        }
+        z
+    }
+}
+
+/// The slots of a distinct step and where their variables sit in the reduced problem.
+struct StepVars<'a> {
+    slots: &'a StepSlots,
+    offset: usize,
+}
+
+impl StepVars<'_> {
+    /// Reduced-problem index of the layout's variable `var`.
+    fn local(&self, var: usize) -> usize {
+        self.offset + var - self.slots.vars.start
+    }
+
+    /// First of the step's 3 torque variables w_t.
+    fn torque(&self) -> usize {
+        self.offset + self.slots.vars.len()
+    }
+}
+
+/// The reduced QP under construction: cost ½zᵀPz (q = 0) and three kinds of rows.
+#[derive(Default)]
+struct Qp {
+    p: Triplets,
+    zero: Rows,
+    nonneg: Rows,
+    soc: Rows,
+}
+
+impl Qp {
+    /// Adds the cost and constraints of the distinct step `d`.
+    fn add_step(&mut self, inputs: &Inputs, d: DistinctStep) {
+        let t = d.step;
+        let s = StepVars {
+            slots: &inputs.layout.steps[t],
+            offset: d.offset,
+        };
+        self.force_cost(&s, inputs.settings.ground_force_weight);
+        self.torque_penalty(inputs, &s, t);
+        self.force_balance(&s, inputs.task.wrenches[t].0);
+        self.force_bounds(&s, inputs.settings);
+        let narrow = 1.0 - inputs.settings.friction_margin;
+        let mu = Friction {
+            finger: narrow * inputs.task.object.mu,
+            ground: narrow * inputs.task.ground.mu,
+        };
+        self.friction_cones(&s, mu);
+    }
+
+    /// Σ‖f_c‖² (+ a small weight on ground forces).
+    fn force_cost(&mut self, s: &StepVars, ground_weight: f64) {
+        for f in &s.slots.fingers {
+            for i in 0..3 {
+                self.p.push(s.local(f.var) + i, s.local(f.var) + i, 2.0);
+            }
+        }
+        for g in &s.slots.ground {
+            let len = if g.sliding.is_some() { 1 } else { 3 };
+            for i in 0..len {
+                let v = s.local(g.var) + i;
+                self.p.push(v, v, 2.0 * ground_weight);
+            }
+        }
+    }
+
+    /// The torque penalty through w_t = B_t z − c_t with c_t = τ_des − u_t: ρ/2‖w_t‖², and
+    /// s = c_t − (B_t z − w_t) = 0. Keeping P diagonal this way needs about half the
+    /// interior-point iterations of ρ BᵀB at large ρ.
+    fn torque_penalty(&mut self, inputs: &Inputs, s: &StepVars, t: usize) {
+        let w = s.torque();
+        for i in 0..3 {
+            self.p.push(w + i, w + i, inputs.rho);
+        }
+        let row = self.zero.next();
+        for e in torque_rows(inputs.layout, &inputs.levers[t], t) {
+            self.zero.a.push(row + e.row, s.local(e.var), e.coeff);
+        }
+        for i in 0..3 {
+            self.zero.a.push(row + i, w + i, -1.0);
+        }
+        let c = inputs.task.wrenches[t].1 - inputs.u[t];
+        self.zero.b.extend(c.iter());
+    }
+
+    /// Force balance (3a): s = f_des − A z = 0.
+    fn force_balance(&mut self, s: &StepVars, f_des: Vector3<f64>) {
+        let row = self.zero.next();
+        for f in &s.slots.fingers {
+            for i in 0..3 {
+                self.zero.a.push(row + i, s.local(f.var) + i, 1.0);
+            }
+        }
+        for g in &s.slots.ground {
+            let v = s.local(g.var);
+            match g.sliding {
+                Some(dir) => (0..3).for_each(|i| self.zero.a.push(row + i, v, dir[i])),
+                None => (0..3).for_each(|i| self.zero.a.push(row + i, v + i, 1.0)),
+            }
+        }
+        self.zero.b.extend(f_des.iter());
+    }
+
+    /// Finger force bounds and ground normal floors: s = b − A z ≥ 0.
+    fn force_bounds(&mut self, s: &StepVars, settings: &AdmmSettings) {
+        let rows = &mut self.nonneg;
+        for f in &s.slots.fingers {
+            for i in 0..3 {
+                rows.a.push(rows.next(), s.local(f.var) + i, 1.0);
+                rows.b.push(settings.max_force);
+                rows.a.push(rows.next(), s.local(f.var) + i, -1.0);
+                rows.b.push(settings.max_force);
+            }
+        }
+        for g in &s.slots.ground {
+            // A sticking contact's cone already implies f_z ≥ 0.
+            if g.sliding.is_none() && settings.min_ground_normal == 0.0 {
+                continue;
+            }
+            let normal = s.local(g.var) + if g.sliding.is_some() { 0 } else { 2 };
+            rows.a.push(rows.next(), normal, -1.0);
+            rows.b.push(-settings.min_ground_normal);
+        }
+    }
+
+    /// Friction cones: s = −A z ∈ SOC(3), s = (μ f_n, f·t₁, f·t₂) with f_n = −n·f for
+    /// fingers, s = (μₑ f_z, f_x, f_y) for sticking ground contacts.
+    fn friction_cones(&mut self, s: &StepVars, mu: Friction) {
+        let rows = &mut self.soc;
+        for f in &s.slots.fingers {
+            let (r, v) = (rows.next(), s.local(f.var));
+            for i in 0..3 {
+                rows.a.push(r, v + i, mu.finger * f.normal[i]);
+                rows.a.push(r + 1, v + i, -f.tangents[0][i]);
+                rows.a.push(r + 2, v + i, -f.tangents[1][i]);
+            }
+            rows.b.extend([0.0; 3]);
+        }
+        for g in s.slots.ground.iter().filter(|g| g.sliding.is_none()) {
+            let (r, v) = (rows.next(), s.local(g.var));
+            rows.a.push(r, v + 2, -mu.ground);
+            rows.a.push(r + 1, v, -1.0);
+            rows.a.push(r + 2, v + 1, -1.0);
+            rows.b.extend([0.0; 3]);
+        }
+    }
+
+    /// The finished problem in `n` variables: zero rows, then nonnegative rows, then cones.
+    fn into_conic(self, n: usize) -> Conic {
+        let Qp {
+            p,
+            zero,
+            nonneg,
+            soc,
+        } = self;
+        let (m0, m1, m2) = (zero.b.len(), nonneg.b.len(), soc.b.len());
+        let mut a = zero.a;
+        a.append(nonneg.a, m0);
+        a.append(soc.a, m0 + m1);
+        let mut b = zero.b;
+        b.extend(nonneg.b);
+        b.extend(soc.b);
+        let mut cones = vec![SupportedConeT::ZeroConeT(m0)];
+        if m1 > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(m1));
+        }
+        cones.extend((0..m2 / 3).map(|_| SupportedConeT::SecondOrderConeT(3)));
+        Conic {
+            p: p.into_csc(n, n),
+            q: vec![0.0; n],
+            a: a.into_csc(m0 + m1 + m2, n),
+            b,
+            cones,
+        }
+    }
+}
+
+/// Friction coefficients narrowed by the friction margin.
+#[derive(Debug, Clone, Copy)]
+struct Friction {
+    /// Finger on object, (1 − δ) μ.
+    finger: f64,
+    /// Object on ground, (1 − δ) μₑ.
+    ground: f64,
+}
+
 /// Solves the z-update. `levers[t][k]` is the lever of finger slot k at step t; `u` the scaled
 /// duals; returns the force variables of every step.
 pub(crate) fn solve(
@@ -106,151 +380,35 @@ pub(crate) fn solve(
     rho: f64,
     settings: &AdmmSettings,
 ) -> Result<Vec<f64>, SubproblemFailure> {
-    // Distinct steps and where their variables go in the reduced problem: the step's force
-    // variables, then its 3 torque variables w_t.
-    let mut seen: HashMap<Vec<u64>, usize> = HashMap::new();
-    let mut rep_of = Vec::with_capacity(u.len());
-    let mut unique: Vec<(usize, usize)> = Vec::new(); // (step, offset)
-    let mut n = 0;
-    for t in 0..u.len() {
-        let key = step_key(task, layout, &levers[t], &u[t], t);
-        let k = *seen.entry(key).or_insert_with(|| {
-            unique.push((t, n));
-            n += layout.steps[t].vars.len() + 3;
-            unique.len() - 1
-        });
-        rep_of.push(k);
-    }
-    let mut p = Triplets::with_capacity(n * 2);
-    let q = vec![0.0; n];
-    let mu_f = (1.0 - settings.friction_margin) * task.object.mu;
-    let mu_g = (1.0 - settings.friction_margin) * task.ground.mu;
-    let mut zero = Triplets::default();
-    let mut nonneg = Triplets::default();
-    let mut soc = Triplets::default();
-    let (mut b_zero, mut b_nonneg, mut b_soc) = (Vec::new(), Vec::new(), Vec::new());
-    for &(t, offset) in &unique {
-        let s = &layout.steps[t];
-        let local = |var: usize| offset + var - s.vars.start;
-        // Force cost: Σ‖f_c‖² (+ a small weight on ground forces).
-        for f in &s.fingers {
-            for i in 0..3 {
-                p.push(local(f.var) + i, local(f.var) + i, 2.0);
-            }
-        }
-        for g in &s.ground {
-            let len = if g.sliding.is_some() { 1 } else { 3 };
-            for i in 0..len {
-                let v = local(g.var) + i;
-                p.push(v, v, 2.0 * settings.ground_force_weight);
-            }
-        }
-        // Torque penalty through w_t = B_t z − c_t with c_t = τ_des − u_t: ρ/2‖w_t‖², and
-        // s = c_t − (B_t z − w_t) = 0. Keeping P diagonal this way needs about half the
-        // interior-point iterations of ρ BᵀB at large ρ (measured: 12 against 41 at ρ = 1e7).
-        let w = offset + s.vars.len();
-        for i in 0..3 {
-            p.push(w + i, w + i, rho);
-        }
-        let row = b_zero.len();
-        for (ri, vi, wi) in torque_rows(layout, &levers[t], t) {
-            zero.push(row + ri, local(vi), wi);
-        }
-        for i in 0..3 {
-            zero.push(row + i, w + i, -1.0);
-        }
-        b_zero.extend((task.wrenches[t].1 - u[t]).iter());
-        // Force balance: s = f_des − A z = 0.
-        let row = b_zero.len();
-        for f in &s.fingers {
-            for i in 0..3 {
-                zero.push(row + i, local(f.var) + i, 1.0);
-            }
-        }
-        for g in &s.ground {
-            let v = local(g.var);
-            match g.sliding {
-                Some(dir) => (0..3).for_each(|i| zero.push(row + i, v, dir[i])),
-                None => (0..3).for_each(|i| zero.push(row + i, v + i, 1.0)),
-            }
-        }
-        b_zero.extend(task.wrenches[t].0.iter());
-        // Bounds and floors: s = b − A z ≥ 0.
-        for f in &s.fingers {
-            for i in 0..3 {
-                nonneg.push(b_nonneg.len(), local(f.var) + i, 1.0);
-                b_nonneg.push(settings.max_force);
-                nonneg.push(b_nonneg.len(), local(f.var) + i, -1.0);
-                b_nonneg.push(settings.max_force);
-            }
-        }
-        for g in &s.ground {
-            // A sticking contact's cone already implies f_z ≥ 0.
-            if g.sliding.is_none() && settings.min_ground_normal == 0.0 {
-                continue;
-            }
-            let normal = local(g.var) + if g.sliding.is_some() { 0 } else { 2 };
-            nonneg.push(b_nonneg.len(), normal, -1.0);
-            b_nonneg.push(-settings.min_ground_normal);
-        }
-        // Cones: s = −A z ∈ SOC(3), s = (μ f_n, f·t₁, f·t₂) with f_n = −n·f.
-        for f in &s.fingers {
-            let (r, v) = (b_soc.len(), local(f.var));
-            for i in 0..3 {
-                soc.push(r, v + i, mu_f * f.normal[i]);
-                soc.push(r + 1, v + i, -f.tangents[0][i]);
-                soc.push(r + 2, v + i, -f.tangents[1][i]);
-            }
-            b_soc.extend([0.0; 3]);
-        }
-        for g in s.ground.iter().filter(|g| g.sliding.is_none()) {
-            let (r, v) = (b_soc.len(), local(g.var));
-            soc.push(r, v + 2, -mu_g);
-            soc.push(r + 1, v, -1.0);
-            soc.push(r + 2, v + 1, -1.0);
-            b_soc.extend([0.0; 3]);
-        }
-    }
-    let (m0, m1, m2) = (b_zero.len(), b_nonneg.len(), b_soc.len());
-    let mut a = Triplets::with_capacity(0);
-    for (rows, offset) in [(zero, 0), (nonneg, m0), (soc, m0 + m1)] {
-        for (r, c, v) in rows.into_entries() {
-            a.push(r + offset, c, v);
-        }
-    }
-    let mut b = b_zero;
-    b.extend(b_nonneg);
-    b.extend(b_soc);
-    let mut cones = vec![SupportedConeT::ZeroConeT(m0)];
-    if m1 > 0 {
-        cones.push(SupportedConeT::NonnegativeConeT(m1));
-    }
-    cones.extend((0..m2 / 3).map(|_| SupportedConeT::SecondOrderConeT(3)));
-    let problem = Conic {
-        p: p.into_csc(n, n),
-        q: &q,
-        a: a.into_csc(m0 + m1 + m2, n),
-        b: &b,
-        cones: &cones,
+    let inputs = Inputs {
+        task,
+        layout,
+        levers,
+        u,
+        rho,
+        settings,
     };
-    let reduced = solve_conic(problem, settings.solver_tolerance)?;
-    // Every step takes the forces of its representative.
-    let mut z = vec![0.0; layout.n];
-    for (s, &k) in layout.steps.iter().zip(&rep_of) {
-        let offset = unique[k].1;
-        z[s.vars.clone()].copy_from_slice(&reduced[offset..offset + s.vars.len()]);
+    let reduction = Reduction::new(&inputs);
+    let mut qp = Qp::default();
+    for &d in &reduction.distinct {
+        qp.add_step(&inputs, d);
     }
-    Ok(z)
+    let reduced = solve_conic(qp.into_conic(reduction.n), settings.solver_tolerance)?;
+    Ok(reduction.expand(layout, &reduced))
 }
 
 /// A conic problem min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ K, in clarabel's terms.
-pub(crate) struct Conic<'a> {
+pub(crate) struct Conic {
     /// Upper triangle of P.
-    pub p: clarabel::algebra::CscMatrix<f64>,
-    pub q: &'a [f64],
-    pub a: clarabel::algebra::CscMatrix<f64>,
-    pub b: &'a [f64],
-    pub cones: &'a [SupportedConeT<f64>],
+    pub p: CscMatrix<f64>,
+    /// Linear cost.
+    pub q: Vec<f64>,
+    /// Constraint matrix.
+    pub a: CscMatrix<f64>,
+    /// Constraint right-hand side.
+    pub b: Vec<f64>,
+    /// Cones of the rows of A, in order.
+    pub cones: Vec<SupportedConeT<f64>>,
 }
 
 /// Runs clarabel with gap and feasibility tolerance `tolerance` and maps its status.
@@ -263,7 +421,7 @@ pub(crate) fn solve_conic(c: Conic, tolerance: f64) -> Result<Vec<f64>, Subprobl
         .tol_feas(tolerance)
         .build()
         .map_err(|_| SubproblemFailure::Numerical)?;
-    let mut solver = DefaultSolver::new(&p, q, &a, b, cones, settings)
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
         .map_err(|_| SubproblemFailure::Numerical)?;
     solver.solve();
     let x = solver.solution.x.clone();
@@ -300,21 +458,22 @@ mod tests {
         t.into_csc(m.nrows(), m.ncols())
     }
 
-    /// One step by the second formulation; returns the step's variables and a function
-    /// giving the step's objective for any variables.
-    fn solve_step(
-        task: &Task,
+    /// Dense per-step maps: Σf = F z, torque = B z, and the diagonal force-cost weights.
+    struct DenseMaps {
+        force: DMatrix<f64>,
+        torque: DMatrix<f64>,
+        weight: Vec<f64>,
+    }
+
+    fn dense_maps(
         layout: &Layout,
         levers: &[Vector3<f64>],
-        u: &Vector3<f64>,
-        rho: f64,
         settings: &AdmmSettings,
         t: usize,
-    ) -> (Vec<f64>, impl Fn(&[f64]) -> f64) {
+    ) -> DenseMaps {
         let s = &layout.steps[t];
         let n = s.vars.len();
         let at = |v: usize| v - s.vars.start;
-        // Force and torque maps: Σf = F z, torque = B z.
         let mut fmap = DMatrix::zeros(3, n);
         let mut bmap = DMatrix::zeros(3, n);
         let mut weight = vec![2.0 * settings.ground_force_weight; n];
@@ -344,76 +503,129 @@ mod tests {
                 }
             }
         }
-        let c = task.wrenches[t].1 - u;
-        let p = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(weight))
-            + bmap.transpose() * &bmap * rho;
-        let q = -(bmap.transpose() * c) * rho;
-        // Rows: balance (zero cone), finger bounds and sliding floors (nonneg), cones.
-        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
-        for i in 0..3 {
-            rows.push((fmap.row(i).iter().copied().collect(), task.wrenches[t].0[i]));
+        DenseMaps {
+            force: fmap,
+            torque: bmap,
+            weight,
         }
-        let mut nonneg: Vec<(Vec<f64>, f64)> = Vec::new();
-        let mut cones: Vec<(Vec<f64>, f64)> = Vec::new();
+    }
+
+    /// One dense constraint row: s = b − a·z.
+    struct DenseRow {
+        a: Vec<f64>,
+        b: f64,
+    }
+
+    /// Dense constraint rows of one step, by cone kind.
+    #[derive(Default)]
+    struct DenseRows {
+        zero: Vec<DenseRow>,
+        nonneg: Vec<DenseRow>,
+        soc: Vec<DenseRow>,
+    }
+
+    fn dense_rows(task: &Task, layout: &Layout, settings: &AdmmSettings, t: usize) -> DenseRows {
+        let s = &layout.steps[t];
+        let n = s.vars.len();
+        let at = |v: usize| v - s.vars.start;
         let unit = |j: usize, x: f64| {
             let mut r = vec![0.0; n];
             r[j] = x;
             r
         };
+        let row = |a: Vec<f64>, b: f64| DenseRow { a, b };
+        let mut rows = DenseRows::default();
         let narrow = 1.0 - settings.friction_margin;
         let mu = task.object.mu * narrow;
         let floor = settings.min_ground_normal;
         for f in &s.fingers {
             for i in 0..3 {
-                nonneg.push((unit(at(f.var) + i, 1.0), settings.max_force));
-                nonneg.push((unit(at(f.var) + i, -1.0), settings.max_force));
+                rows.nonneg
+                    .push(row(unit(at(f.var) + i, 1.0), settings.max_force));
+                rows.nonneg
+                    .push(row(unit(at(f.var) + i, -1.0), settings.max_force));
             }
-            let mut row = |dir: Vector3<f64>| {
+            for dir in [-f.normal * mu, f.tangents[0], f.tangents[1]] {
                 let mut r = vec![0.0; n];
                 for i in 0..3 {
                     r[at(f.var) + i] = -dir[i];
                 }
-                cones.push((r, 0.0));
-            };
-            row(-f.normal * mu);
-            row(f.tangents[0]);
-            row(f.tangents[1]);
+                rows.soc.push(row(r, 0.0));
+            }
         }
         for g in &s.ground {
             match g.sliding {
-                Some(_) => nonneg.push((unit(at(g.var), -1.0), -floor)),
+                Some(_) => rows.nonneg.push(row(unit(at(g.var), -1.0), -floor)),
                 None => {
-                    nonneg.push((unit(at(g.var) + 2, -1.0), -floor));
-                    cones.push((unit(at(g.var) + 2, -task.ground.mu * narrow), 0.0));
-                    cones.push((unit(at(g.var), -1.0), 0.0));
-                    cones.push((unit(at(g.var) + 1, -1.0), 0.0));
+                    rows.nonneg.push(row(unit(at(g.var) + 2, -1.0), -floor));
+                    let mu_g = task.ground.mu * narrow;
+                    rows.soc.push(row(unit(at(g.var) + 2, -mu_g), 0.0));
+                    rows.soc.push(row(unit(at(g.var), -1.0), 0.0));
+                    rows.soc.push(row(unit(at(g.var) + 1, -1.0), 0.0));
                 }
             }
         }
-        let (m0, m1, m2) = (rows.len(), nonneg.len(), cones.len());
-        rows.extend(nonneg);
-        rows.extend(cones);
-        let a = DMatrix::from_fn(rows.len(), n, |r, c| rows[r].0[c]);
-        let b: Vec<f64> = rows.iter().map(|r| r.1).collect();
-        let mut k = vec![SupportedConeT::ZeroConeT(m0)];
-        if m1 > 0 {
-            k.push(SupportedConeT::NonnegativeConeT(m1));
+        rows
+    }
+
+    /// One step's QP by the second formulation: min ½zᵀPz + qᵀz over the step's variables.
+    struct StepQp {
+        p: DMatrix<f64>,
+        q: nalgebra::DVector<f64>,
+        rows: DenseRows,
+    }
+
+    impl StepQp {
+        fn new(
+            task: &Task,
+            layout: &Layout,
+            levers: &[Vector3<f64>],
+            u: &Vector3<f64>,
+            rho: f64,
+            settings: &AdmmSettings,
+            t: usize,
+        ) -> Self {
+            let maps = dense_maps(layout, levers, settings, t);
+            let c = task.wrenches[t].1 - u;
+            let bmap = &maps.torque;
+            let p = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(maps.weight.clone()))
+                + bmap.transpose() * bmap * rho;
+            let q = -(bmap.transpose() * c) * rho;
+            let mut rows = dense_rows(task, layout, settings, t);
+            for i in 0..3 {
+                let a = maps.force.row(i).iter().copied().collect();
+                rows.zero.push(DenseRow {
+                    a,
+                    b: task.wrenches[t].0[i],
+                });
+            }
+            Self { p, q, rows }
         }
-        k.extend((0..m2 / 3).map(|_| SupportedConeT::SecondOrderConeT(3)));
-        let qv: Vec<f64> = q.iter().copied().collect();
-        let problem = Conic {
-            p: dense_to_csc(&p, true),
-            q: &qv,
-            a: dense_to_csc(&a, false),
-            b: &b,
-            cones: &k,
-        };
-        let z = solve_conic(problem, settings.solver_tolerance).unwrap();
-        let objective = move |z: &[f64]| {
+
+        fn objective(&self, z: &[f64]) -> f64 {
             let z = nalgebra::DVector::from_column_slice(z);
-            0.5 * z.dot(&(&p * &z)) + q.dot(&z)
-        };
-        (z, objective)
+            0.5 * z.dot(&(&self.p * &z)) + self.q.dot(&z)
+        }
+
+        fn solve(&self, tolerance: f64) -> Vec<f64> {
+            let r = &self.rows;
+            let (m0, m1, m2) = (r.zero.len(), r.nonneg.len(), r.soc.len());
+            let all: Vec<&DenseRow> = r.zero.iter().chain(&r.nonneg).chain(&r.soc).collect();
+            let a = DMatrix::from_fn(all.len(), self.q.len(), |i, j| all[i].a[j]);
+            let mut cones = vec![SupportedConeT::ZeroConeT(m0)];
+            if m1 > 0 {
+                cones.push(SupportedConeT::NonnegativeConeT(m1));
+            }
+            cones.extend((0..m2 / 3).map(|_| SupportedConeT::SecondOrderConeT(3)));
+            let problem = Conic {
+                p: dense_to_csc(&self.p, true),
+                q: self.q.iter().copied().collect(),
+                a: dense_to_csc(&a, false),
+                b: all.iter().map(|r| r.b).collect(),
+                cones,
+            };
+            solve_conic(problem, tolerance).unwrap()
+        }
     }
 
     #[test]
@@ -448,23 +660,15 @@ mod tests {
                     .map(|_| Vector3::from_fn(|_, _| rng.gen_range(-1e-3..1e-3)))
                     .collect();
                 let rho = 10f64.powf(rng.gen_range(2.0..5.0));
-                let levers: Vec<Vec<Vector3<f64>>> = (0..layout.steps.len())
-                    .map(|t| {
-                        layout.steps[t]
-                            .fingers
-                            .iter()
-                            .map(|f| layout.lever(&task, f.block, &x[f.block], t))
-                            .collect()
-                    })
-                    .collect();
+                let levers = super::super::levers(&task, &layout, &x);
                 let z = solve(&task, &layout, &levers, &u, rho, &settings).unwrap();
                 for t in 0..layout.steps.len() {
-                    let (zt, objective) =
-                        solve_step(&task, &layout, &levers[t], &u[t], rho, &settings, t);
+                    let qp = StepQp::new(&task, &layout, &levers[t], &u[t], rho, &settings, t);
+                    let zt = qp.solve(settings.solver_tolerance);
                     let s = &layout.steps[t];
                     // Both reach the same optimal value. The batched gap of 1e-11 is shared by
                     // all steps of the batch, so one step may be off by a few 1e-10.
-                    let (ja, jb) = (objective(&z[s.vars.clone()]), objective(&zt));
+                    let (ja, jb) = (qp.objective(&z[s.vars.clone()]), qp.objective(&zt));
                     assert!(
                         (ja - jb).abs() <= 1e-8 * (1.0 + ja.abs()),
                         "{name} step {t}: objective {ja} vs {jb}"
