@@ -3,7 +3,7 @@
 
 use dexplan::plan::mcts::plan;
 use dexplan::plan::policy::Uniform;
-use dexplan::sim::execute::{ExecSample, ExecutionObserver, execute};
+use dexplan::sim::execute::{ExecSample, ExecutionInputs, ExecutionObserver, execute};
 use dexplan::sim::{Backend, ContactBody, Scene};
 use dexplan::task::Task;
 
@@ -62,13 +62,13 @@ fn main() -> anyhow::Result<()> {
     println!("sequence {}", p.contact_sequence().to_text());
     let scene = Scene::of(&task);
     let mut sim = Backend::Rapier.build(&scene, &task.sim)?;
-    let e = execute(
-        &p,
-        &scene.fingers,
-        sim.as_mut(),
-        &task.sim,
-        &mut Trace { next: -1.0 },
-    );
+    let inputs = ExecutionInputs {
+        plan: &p,
+        fingers: &scene.fingers,
+        settings: &task.sim,
+        beta: task.planner.score.beta,
+    };
+    let e = execute(&inputs, sim.as_mut(), &mut Trace { next: -1.0 });
     println!("final {:.2} cm {:.2} deg", e.error_cm, e.error_deg);
     Ok(())
 }

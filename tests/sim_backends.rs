@@ -10,15 +10,6 @@ use dexplan::sim::{Backend, Scene, SimSettings, Simulator};
 use dexplan::world::{IkSettings, JointAngles};
 use nalgebra::{Point3, Vector3};
 
-/// The backends this build has.
-fn backends() -> Vec<Backend> {
-    let mut b = vec![Backend::Rapier];
-    if cfg!(feature = "mujoco") {
-        b.push(Backend::Mujoco);
-    }
-    b
-}
-
 fn build(backend: Backend, scene: &Scene) -> Box<dyn Simulator> {
     backend.build(scene, &SimSettings::default()).unwrap()
 }
@@ -34,12 +25,7 @@ fn hold(sim: &mut dyn Simulator, scene: &Scene, targets: &[Point3<f64>], seconds
             .enumerate()
             .map(|(c, f)| {
                 let js = sim.finger(c);
-                let r = TipReference {
-                    position: targets[c],
-                    velocity: Vector3::zeros(),
-                    force: Vector3::zeros(),
-                };
-                torques(f, &gains, &js.q, &js.qd, &r)
+                torques(f, &gains, &js.q, &js.qd, &TipReference::still(targets[c]))
             })
             .collect();
         sim.set_joint_torques(&tau);
@@ -64,7 +50,7 @@ fn home(scene: &Scene) -> (Vec<JointAngles>, Vec<Point3<f64>>) {
 
 #[test]
 fn a_resting_cube_stays_put_for_five_seconds() {
-    for backend in backends() {
+    for backend in Backend::available() {
         resting_cube(backend);
     }
 }
@@ -94,7 +80,7 @@ fn resting_cube(backend: Backend) {
 
 #[test]
 fn a_finger_reaches_a_fixed_target_in_free_space() {
-    for backend in backends() {
+    for backend in Backend::available() {
         free_space_target(backend);
     }
 }
@@ -123,7 +109,7 @@ fn free_space_target(backend: Backend) {
 
 #[test]
 fn simulator_and_kinematics_agree_on_the_tip() {
-    for backend in backends() {
+    for backend in Backend::available() {
         tips_agree(backend);
     }
 }
@@ -164,7 +150,7 @@ fn tips_agree(backend: Backend) {
 
 #[test]
 fn joint_rates_match_differences_of_joint_angles() {
-    for backend in backends() {
+    for backend in Backend::available() {
         let scene = Scene::of(&common::primitive("S"));
         let mut sim = build(backend, &scene);
         let (q, _) = home(&scene);
@@ -202,9 +188,10 @@ fn joint_rates_match_differences_of_joint_angles() {
 #[test]
 fn backends_agree_on_finger_dynamics() {
     // The same torques (gravity compensation plus 0.01 N·m on joint 3) for 0.2 s: two
-    // independent engines integrating the same model must end at the same joint angles.
-    // Measured: within 1e-3 rad of each other (the joints move about 0.4 rad).
-    let all = backends();
+    // independent engines integrating the same model must end at the same joint angles,
+    // within 5e-3 rad of each other (the joints move about 0.4 rad; measured about 1e-3 rad
+    // apart).
+    let all = Backend::available();
     if all.len() < 2 {
         return;
     }

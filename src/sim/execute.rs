@@ -13,92 +13,119 @@
 use super::impedance::{self, TipReference};
 use super::{ObjectState, SimContact, SimSettings, Simulator};
 use crate::dynamics::PoseError;
-use crate::plan::contact_plan::ContactPlan;
+use crate::plan::contact_plan::{ContactPlan, PlanDesired};
 use crate::world::{Finger, IkSettings, JointAngles};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 use std::time::Instant;
 
+/// Samples handed to observers: every 10 ms.
+const SAMPLE_PERIOD: f64 = 0.01;
+
+/// A simulation step ending this close before a plan step's time counts as reaching it [s].
+const PLAN_STEP_SLACK_S: f64 = 1e-9;
+
+/// How far beyond the object's bounding sphere a finger passes when it moves between faces
+/// [m].
+const PATH_CLEARANCE_M: f64 = 0.03;
+
+/// Step in path fraction over which a move's direction is taken.
+const DIRECTION_STEP: f64 = 1e-4;
+
+/// What [`execute`] runs: a plan on a scene's fingers, with its settings and error weight.
+#[derive(Debug, Clone, Copy)]
+pub struct ExecutionInputs<'a> {
+    /// The plan to execute open-loop.
+    pub plan: &'a ContactPlan,
+    /// The scene's fingers, in the simulator's order.
+    pub fingers: &'a [Finger],
+    /// The `[sim]` settings.
+    pub settings: &'a SimSettings,
+    /// Weight β of the angle in the pose distance D = ‖Δp‖ + β·angle [m/rad]; the caller
+    /// passes the planner's, so executions and plans are scored alike.
+    pub beta: f64,
+}
+
+/// A plan step's desired object pose and velocities.
+pub fn desired_state(desired: &PlanDesired) -> ObjectState {
+    let q = desired.quaternion_wxyz;
+    ObjectState {
+        pose: Isometry3::from_parts(
+            Translation3::from(Vector3::from(desired.position)),
+            UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
+        ),
+        velocity: Vector3::from(desired.velocity),
+        angular_velocity: Vector3::from(desired.angular_velocity),
+    }
+}
+
 /// The plan's desired object motion, interpolated between its steps.
 #[derive(Debug, Clone)]
 pub struct DesiredMotion {
     dt: f64,
-    poses: Vec<Isometry3<f64>>,
-    velocities: Vec<(Vector3<f64>, Vector3<f64>)>,
+    steps: Vec<ObjectState>,
 }
 
 impl DesiredMotion {
     /// From the plan's steps.
     pub fn of(plan: &ContactPlan) -> Self {
-        let v = |a: &[f64; 3]| Vector3::from(*a);
         Self {
             dt: plan.dt,
-            poses: plan
+            steps: plan
                 .steps
                 .iter()
-                .map(|s| {
-                    let q = s.desired.quaternion_wxyz;
-                    Isometry3::from_parts(
-                        Translation3::from(v(&s.desired.position)),
-                        UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
-                    )
-                })
-                .collect(),
-            velocities: plan
-                .steps
-                .iter()
-                .map(|s| (v(&s.desired.velocity), v(&s.desired.angular_velocity)))
+                .map(|s| desired_state(&s.desired))
                 .collect(),
         }
     }
 
     /// Duration of the plan [s]: T·Δt.
     pub fn duration(&self) -> f64 {
-        self.poses.len() as f64 * self.dt
+        self.steps.len() as f64 * self.dt
     }
 
-    /// Pose, velocity and angular velocity at time t (clamped to the plan), interpolating
+    /// The desired pose and velocities at time t (clamped to the plan), interpolating
     /// linearly between steps (rotation by slerp).
-    pub fn at(&self, t: f64) -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>) {
-        let last = self.poses.len() - 1;
+    pub fn at(&self, t: f64) -> ObjectState {
+        let last = self.steps.len() - 1;
         let x = (t / self.dt).clamp(0.0, last as f64);
         let k = (x.floor() as usize).min(last);
         let k1 = (k + 1).min(last);
         let a = x - k as f64;
-        let (p0, p1) = (&self.poses[k], &self.poses[k1]);
-        let pos = p0.translation.vector.lerp(&p1.translation.vector, a);
-        let rot = p0.rotation.slerp(&p1.rotation, a);
-        let (v0, w0) = self.velocities[k];
-        let (v1, w1) = self.velocities[k1];
-        (
-            Isometry3::from_parts(Translation3::from(pos), rot),
-            v0.lerp(&v1, a),
-            w0.lerp(&w1, a),
-        )
+        let (s0, s1) = (&self.steps[k], &self.steps[k1]);
+        let pos = s0
+            .pose
+            .translation
+            .vector
+            .lerp(&s1.pose.translation.vector, a);
+        let rot = s0.pose.rotation.slerp(&s1.pose.rotation, a);
+        ObjectState {
+            pose: Isometry3::from_parts(Translation3::from(pos), rot),
+            velocity: s0.velocity.lerp(&s1.velocity, a),
+            angular_velocity: s0.angular_velocity.lerp(&s1.angular_velocity, a),
+        }
     }
 
     /// The final desired pose.
     pub fn final_pose(&self) -> Isometry3<f64> {
-        *self.poses.last().expect("a plan has steps")
+        self.steps.last().expect("a plan has steps").pose
     }
 }
 
-/// One phase of a finger's reference.
-#[derive(Debug, Clone)]
-enum Phase {
-    /// Hold a point.
-    Hold(Point3<f64>),
-    /// Move along a polyline with minimum-jerk timing.
-    Move(Vec<Point3<f64>>),
-    /// Track the planned contact of plan steps `first..=last`.
-    Contact { first: usize, last: usize },
+/// What every finger's reference is computed from: the plan, its desired motion, the settings.
+struct Context<'a> {
+    plan: &'a ContactPlan,
+    motion: DesiredMotion,
+    settings: &'a SimSettings,
 }
 
-/// A finger's reference over time: phases with their start times.
-#[derive(Debug, Clone)]
-struct FingerSchedule {
-    phases: Vec<(f64, f64, Phase)>,
-    start: Point3<f64>,
+/// A point on the desired motion and its velocity.
+#[derive(Debug, Clone, Copy)]
+struct FacePoint {
+    /// World frame [m].
+    position: Point3<f64>,
+    /// [m/s].
+    velocity: Vector3<f64>,
 }
 
 /// What the executor needs to know of a finger's contact at a step.
@@ -116,6 +143,291 @@ fn contact_geometry(plan: &ContactPlan, c: usize, k: usize) -> Option<ContactGeo
         location: Point3::from(f.location_object?),
         normal: Vector3::from(region.normal),
     })
+}
+
+impl Context<'_> {
+    /// The point `offset` out along the face normal from finger c's planned contact at plan
+    /// step k, at the desired object pose of time t, and that point's velocity. With offset =
+    /// tip radius it is where the tip centre touches; with more, the stand-off point.
+    fn face_point(&self, c: usize, k: usize, t: f64, offset: f64) -> Option<FacePoint> {
+        let g = contact_geometry(self.plan, c, k)?;
+        let desired = self.motion.at(t);
+        let pose = desired.pose;
+        let p = pose * (g.location + g.normal * offset);
+        let r = p - pose.translation.vector;
+        Some(FacePoint {
+            position: p,
+            velocity: desired.velocity + desired.angular_velocity.cross(&r.coords),
+        })
+    }
+
+    /// A path from `a` to `b` that first rises above the object (at its desired pose of time
+    /// t) when the straight segment would pass near it.
+    fn safe_path(&self, a: Point3<f64>, b: Point3<f64>, t: f64) -> Vec<Point3<f64>> {
+        let pose = self.motion.at(t).pose;
+        let half = Vector3::from(self.plan.object.size) / 2.0;
+        let clearance = half.norm() + PATH_CLEARANCE_M;
+        let centre = pose.translation.vector;
+        // Distance from the centre to the segment.
+        let ab = b - a;
+        let s = ((centre - a.coords).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+        let closest = a + ab * s;
+        if (closest.coords - centre).norm() >= clearance {
+            return vec![a, b];
+        }
+        let z = a.z.max(b.z).max(centre.z + clearance);
+        vec![a, Point3::new(a.x, a.y, z), Point3::new(b.x, b.y, z), b]
+    }
+}
+
+/// Offsets along a face normal [m] of a finger's tip centre.
+#[derive(Debug, Clone, Copy)]
+struct Offsets {
+    /// While touching: the tip radius less `press_m`.
+    touch: f64,
+    /// At the stand-off point: the tip radius plus `standoff_m`.
+    standoff: f64,
+}
+
+impl Offsets {
+    fn of(finger: &Finger, settings: &SimSettings) -> Self {
+        Self {
+            touch: finger.tip_radius - settings.press_m,
+            standoff: finger.tip_radius + settings.standoff_m,
+        }
+    }
+}
+
+/// Plan steps `first..=last`, over which a finger stays on one region (0: none).
+#[derive(Debug, Clone, Copy)]
+struct RegionBlock {
+    region: usize,
+    first: usize,
+    last: usize,
+}
+
+/// Finger c's blocks of constant region, in time order.
+fn region_blocks(plan: &ContactPlan, c: usize) -> Vec<RegionBlock> {
+    let mut blocks: Vec<RegionBlock> = Vec::new();
+    for (k, step) in plan.steps.iter().enumerate() {
+        let region = step.fingers[c].region;
+        match blocks.last_mut() {
+            Some(b) if b.region == region => b.last = k,
+            _ => blocks.push(RegionBlock {
+                region,
+                first: k,
+                last: k,
+            }),
+        }
+    }
+    blocks
+}
+
+/// One phase of a finger's reference.
+#[derive(Debug, Clone)]
+enum Phase {
+    /// Hold a point.
+    Hold(Point3<f64>),
+    /// Move along a polyline with minimum-jerk timing.
+    Move(Vec<Point3<f64>>),
+    /// Track the planned contact of plan steps `first..=last`.
+    Contact { first: usize, last: usize },
+}
+
+/// A phase and the times it runs over, `start..end` [s].
+#[derive(Debug, Clone)]
+struct TimedPhase {
+    start: f64,
+    end: f64,
+    phase: Phase,
+}
+
+/// A finger's reference over time: phases with their start times.
+#[derive(Debug, Clone)]
+struct FingerSchedule {
+    /// The finger's index.
+    c: usize,
+    /// Its tip centre's offset along the normal while touching [m].
+    touch: f64,
+    phases: Vec<TimedPhase>,
+    start: Point3<f64>,
+}
+
+/// Builds a schedule phase by phase, following where the finger is and from when.
+struct ScheduleBuilder<'a, 'c> {
+    ctx: &'a Context<'c>,
+    c: usize,
+    offsets: Offsets,
+    phases: Vec<TimedPhase>,
+    /// Where the finger's reference is at the end of the phases so far.
+    at: Point3<f64>,
+    /// When the phases so far end [s].
+    at_t: f64,
+}
+
+impl ScheduleBuilder<'_, '_> {
+    fn push(&mut self, start: f64, end: f64, phase: Phase) {
+        self.phases.push(TimedPhase { start, end, phase });
+    }
+
+    /// The face point of plan step k at time t, or where the finger is when it has none.
+    fn face_or_here(&self, k: usize, t: f64, offset: f64) -> Point3<f64> {
+        self.ctx
+            .face_point(self.c, k, t, offset)
+            .map_or(self.at, |x| x.position)
+    }
+
+    /// Approach, contact and (unless the plan ends) retreat for one block of contact.
+    fn contact(&mut self, block: &RegionBlock) {
+        let dt = self.ctx.plan.dt;
+        let t_end = self.ctx.motion.duration();
+        let ta = block.first as f64 * dt;
+        let tb = (block.last + 1) as f64 * dt;
+        self.approach(block.first, ta);
+        self.push(
+            ta,
+            tb.min(t_end),
+            Phase::Contact {
+                first: block.first,
+                last: block.last,
+            },
+        );
+        self.at_t = tb;
+        self.at = self.face_or_here(block.last, tb, self.offsets.touch);
+        if tb < t_end {
+            self.retreat(block.last, tb, t_end);
+        }
+    }
+
+    /// To the stand-off point of plan step `first` (over the object if need be), then onto
+    /// the face over `approach_s`, arriving at `ta`.
+    fn approach(&mut self, first: usize, ta: f64) {
+        let standoff = self.face_or_here(first, ta, self.offsets.standoff);
+        let approach_start = (ta - self.ctx.settings.approach_s).max(self.at_t);
+        if approach_start > self.at_t {
+            let path = self.ctx.safe_path(self.at, standoff, ta);
+            self.push(self.at_t, approach_start, Phase::Move(path));
+            self.at = standoff;
+        }
+        let touch = self.face_or_here(first, ta, self.offsets.touch);
+        self.push(approach_start, ta, Phase::Move(vec![self.at, touch]));
+    }
+
+    /// Back to the stand-off point of plan step `last` over `retreat_s` from `tb`.
+    fn retreat(&mut self, last: usize, tb: f64, t_end: f64) {
+        let standoff = self.face_or_here(last, tb, self.offsets.standoff);
+        let t_r = (tb + self.ctx.settings.retreat_s).min(t_end);
+        self.push(tb, t_r, Phase::Move(vec![self.at, standoff]));
+        self.at = standoff;
+        self.at_t = t_r;
+    }
+}
+
+/// A point along a polyline at fraction s ∈ [0, 1] of its length.
+fn along(path: &[Point3<f64>], s: f64) -> Point3<f64> {
+    let lengths: Vec<f64> = path.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
+    let total: f64 = lengths.iter().sum();
+    if total < 1e-12 {
+        return path[0];
+    }
+    let mut d = s.clamp(0.0, 1.0) * total;
+    for (w, l) in path.windows(2).zip(&lengths) {
+        if d <= *l {
+            return w[0] + (w[1] - w[0]) * (d / l.max(1e-12));
+        }
+        d -= l;
+    }
+    *path.last().expect("non-empty path")
+}
+
+/// The reference at time t of a minimum-jerk move along `path` over `start..end`.
+fn move_reference(path: &[Point3<f64>], start: f64, end: f64, t: f64) -> TipReference {
+    let dur = (end - start).max(1e-9);
+    let (s, ds, _) = crate::motion::min_jerk((t - start) / dur);
+    let p = along(path, s);
+    let ahead = along(path, (s + DIRECTION_STEP).min(1.0));
+    let dir = if (ahead - p).norm() > 0.0 {
+        (ahead - p) / DIRECTION_STEP
+    } else {
+        Vector3::zeros()
+    };
+    TipReference {
+        position: p,
+        velocity: dir * ds / dur,
+        force: Vector3::zeros(),
+    }
+}
+
+impl FingerSchedule {
+    /// Finger c's phases, built from its blocks of constant region.
+    fn new(ctx: &Context, finger: &Finger, c: usize) -> Self {
+        let home = finger.tip(&finger.clamp(&IkSettings::default().default_posture));
+        let offsets = Offsets::of(finger, ctx.settings);
+        let contacts: Vec<RegionBlock> = region_blocks(ctx.plan, c)
+            .into_iter()
+            .filter(|b| b.region != 0)
+            .collect();
+        let start = match contacts.first() {
+            Some(b) if b.first == 0 => ctx
+                .face_point(c, 0, 0.0, offsets.standoff)
+                .map_or(home, |x| x.position),
+            _ => home,
+        };
+        let mut builder = ScheduleBuilder {
+            ctx,
+            c,
+            offsets,
+            phases: Vec::new(),
+            at: start,
+            at_t: -ctx.settings.settle_s,
+        };
+        for block in &contacts {
+            builder.contact(block);
+        }
+        builder.push(builder.at_t, f64::INFINITY, Phase::Hold(builder.at));
+        Self {
+            c,
+            touch: offsets.touch,
+            phases: builder.phases,
+            start,
+        }
+    }
+
+    /// The reference at time t.
+    fn reference(&self, ctx: &Context, t: f64) -> TipReference {
+        let Some(timed) = self.phases.iter().find(|p| t >= p.start && t < p.end) else {
+            return TipReference::still(self.start);
+        };
+        match &timed.phase {
+            Phase::Hold(p) => TipReference::still(*p),
+            Phase::Move(path) => move_reference(path, timed.start, timed.end, t),
+            Phase::Contact { first, last } => self.contact_reference(ctx, *first, *last, t),
+        }
+    }
+
+    /// The reference at time t while tracking the planned contact of steps `first..=last`:
+    /// the touching face point and the planned force, interpolated between steps.
+    fn contact_reference(&self, ctx: &Context, first: usize, last: usize, t: f64) -> TipReference {
+        let (plan, c) = (ctx.plan, self.c);
+        let dt = plan.dt;
+        let k = ((t / dt).floor() as usize).clamp(first, last);
+        let point = ctx.face_point(c, k, t, self.touch).unwrap_or(FacePoint {
+            position: self.start,
+            velocity: Vector3::zeros(),
+        });
+        let f0 = Vector3::from(plan.steps[k].fingers[c].force_world);
+        let f1 = if k < last {
+            Vector3::from(plan.steps[k + 1].fingers[c].force_world)
+        } else {
+            f0
+        };
+        let a = (t / dt - k as f64).clamp(0.0, 1.0);
+        TipReference {
+            position: point.position,
+            velocity: point.velocity,
+            force: f0.lerp(&f1, a),
+        }
+    }
 }
 
 /// Everything the executor computes for one finger at one instant.
@@ -154,6 +466,24 @@ pub trait ExecutionObserver {
 
 impl ExecutionObserver for () {}
 
+/// The pose error of an execution at one plan step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorSample {
+    /// Time from the plan's start [s].
+    pub t_s: f64,
+    /// Position error [cm].
+    pub cm: f64,
+    /// Angle error [deg].
+    pub deg: f64,
+}
+
+/// Serialised as the array `[t_s, cm, deg]`: one short row per plan step.
+impl Serialize for ErrorSample {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        (self.t_s, self.cm, self.deg).serialize(serializer)
+    }
+}
+
 /// The result of executing a plan.
 #[derive(Debug, Clone, Serialize)]
 pub struct Execution {
@@ -165,15 +495,15 @@ pub struct Execution {
     pub error_cm: f64,
     /// Final angle error [deg].
     pub error_deg: f64,
-    /// Pose error every plan step: (time [s], cm, deg).
-    pub error_over_time: Vec<(f64, f64, f64)>,
+    /// Pose error every plan step.
+    pub error_over_time: Vec<ErrorSample>,
     /// RMS of the fingertip tracking error over the run [m].
     pub tracking_rms_m: f64,
     /// Largest fingertip tracking error [m].
     pub tracking_max_m: f64,
-    /// The object ended more than 2 cm below its desired height.
+    /// The object ended more than `[sim] drop_m` below its desired height.
     pub dropped: bool,
-    /// The object ended more than 30° from its desired orientation.
+    /// The object ended more than `[sim] knocked_over_deg` from its desired orientation.
     pub knocked_over: bool,
     /// Simulation steps run.
     pub sim_steps: usize,
@@ -185,304 +515,221 @@ pub struct Execution {
     pub realtime_factor: f64,
 }
 
-/// Samples handed to observers: every 10 ms.
-const SAMPLE_PERIOD: f64 = 0.01;
+/// The simulation steps of an execution: from −`settle_s` to the plan's end.
+struct Clock {
+    /// Time of the first step [s].
+    t0: f64,
+    /// The simulator's step [s].
+    dt: f64,
+    /// Steps to run.
+    steps: usize,
+    /// Observers see every this many steps (and the last).
+    sample_every: usize,
+}
 
-/// Executes `plan` open-loop on `sim` with the scene's fingers.
-pub fn execute(
-    plan: &ContactPlan,
-    fingers: &[Finger],
-    sim: &mut dyn Simulator,
-    settings: &SimSettings,
-    observer: &mut dyn ExecutionObserver,
-) -> Execution {
-    let started = Instant::now();
-    let motion = DesiredMotion::of(plan);
-    let schedules: Vec<FingerSchedule> = (0..fingers.len())
-        .map(|c| schedule(plan, &motion, &fingers[c], c, settings))
-        .collect();
-    // Initial postures: IK to each schedule's starting point.
-    let ik = IkSettings::default();
-    let q0: Vec<JointAngles> = fingers
-        .iter()
-        .zip(&schedules)
-        .map(|(f, s)| f.ik(&s.start, None, &ik).q)
-        .collect();
-    let (start_pose, _, _) = motion.at(0.0);
-    sim.reset(&start_pose, &q0);
-    let dt = sim.dt();
-    let t0 = -settings.settle_s;
-    let t_end = motion.duration();
-    let steps = ((t_end - t0) / dt).round() as usize;
-    let sample_every = ((SAMPLE_PERIOD / dt).round() as usize).max(1);
-    let mut samples = vec![
-        FingerSample {
-            reference: TipReference {
-                position: Point3::origin(),
-                velocity: Vector3::zeros(),
-                force: Vector3::zeros(),
-            },
+impl Clock {
+    fn new(settings: &SimSettings, dt: f64, duration: f64) -> Self {
+        let t0 = -settings.settle_s;
+        Self {
+            t0,
+            dt,
+            steps: ((duration - t0) / dt).round() as usize,
+            sample_every: ((SAMPLE_PERIOD / dt).round() as usize).max(1),
+        }
+    }
+
+    /// Time at the start of step i [s].
+    fn time(&self, i: usize) -> f64 {
+        self.t0 + i as f64 * self.dt
+    }
+
+    /// Observers see step i.
+    fn samples(&self, i: usize) -> bool {
+        i.is_multiple_of(self.sample_every) || i + 1 == self.steps
+    }
+}
+
+/// Fingertip tracking error from the plan's start on.
+#[derive(Debug, Default)]
+struct Tracking {
+    sum_sq: f64,
+    n: usize,
+    max: f64,
+}
+
+impl Tracking {
+    fn add(&mut self, e: f64) {
+        self.sum_sq += e * e;
+        self.n += 1;
+        self.max = self.max.max(e);
+    }
+
+    /// RMS error [m] (0 before any sample).
+    fn rms(&self) -> f64 {
+        if self.n > 0 {
+            (self.sum_sq / self.n as f64).sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The executor's state between simulation steps.
+struct Executor<'a> {
+    ctx: Context<'a>,
+    fingers: &'a [Finger],
+    beta: f64,
+    schedules: Vec<FingerSchedule>,
+    /// Each finger at the last control step.
+    samples: Vec<FingerSample>,
+    /// Each finger's joint torques for the next step [N·m].
+    torques: Vec<Vector3<f64>>,
+    tracking: Tracking,
+    error_over_time: Vec<ErrorSample>,
+    /// The next plan step whose error is due.
+    next_plan_step: usize,
+}
+
+impl<'a> Executor<'a> {
+    fn new(inputs: &ExecutionInputs<'a>) -> Self {
+        let ctx = Context {
+            plan: inputs.plan,
+            motion: DesiredMotion::of(inputs.plan),
+            settings: inputs.settings,
+        };
+        let fingers = inputs.fingers;
+        let schedules = (0..fingers.len())
+            .map(|c| FingerSchedule::new(&ctx, &fingers[c], c))
+            .collect();
+        let idle = FingerSample {
+            reference: TipReference::still(Point3::origin()),
             q: JointAngles::zeros(),
             tip: Point3::origin(),
         };
-        fingers.len()
-    ];
-    let mut torques = vec![Vector3::zeros(); fingers.len()];
-    let (mut track_sq, mut track_n, mut track_max) = (0.0, 0usize, 0.0f64);
-    let mut error_over_time = Vec::new();
-    let mut next_plan_step = 0usize;
-    for i in 0..steps {
-        let t = t0 + i as f64 * dt;
-        for (c, finger) in fingers.iter().enumerate() {
+        Self {
+            ctx,
+            fingers,
+            beta: inputs.beta,
+            schedules,
+            samples: vec![idle; fingers.len()],
+            torques: vec![Vector3::zeros(); fingers.len()],
+            tracking: Tracking::default(),
+            error_over_time: Vec::new(),
+            next_plan_step: 0,
+        }
+    }
+
+    /// Puts the object at the plan's start pose and each finger, by IK, at its schedule's
+    /// starting point.
+    fn reset(&self, sim: &mut dyn Simulator) {
+        let ik = IkSettings::default();
+        let q0: Vec<JointAngles> = self
+            .fingers
+            .iter()
+            .zip(&self.schedules)
+            .map(|(f, s)| f.ik(&s.start, None, &ik).q)
+            .collect();
+        sim.reset(&self.ctx.motion.at(0.0).pose, &q0);
+    }
+
+    /// Each finger's reference and impedance torques at time t; tracking errors from t = 0.
+    fn control(&mut self, sim: &dyn Simulator, t: f64) {
+        let gains = &self.ctx.settings.impedance;
+        for (c, finger) in self.fingers.iter().enumerate() {
             let js = sim.finger(c);
-            let reference = schedules[c].reference(plan, &motion, finger, c, t, settings);
-            torques[c] = impedance::torques(finger, &settings.impedance, &js.q, &js.qd, &reference);
+            let reference = self.schedules[c].reference(&self.ctx, t);
+            self.torques[c] = impedance::torques(finger, gains, &js.q, &js.qd, &reference);
             let tip = finger.tip(&js.q);
             let e = (reference.position - tip).norm();
             if t >= 0.0 {
-                track_sq += e * e;
-                track_n += 1;
-                track_max = track_max.max(e);
+                self.tracking.add(e);
             }
-            samples[c] = FingerSample {
+            self.samples[c] = FingerSample {
                 reference,
                 q: js.q,
                 tip,
             };
         }
-        sim.set_joint_torques(&torques);
-        sim.step();
-        let t_after = t + dt;
-        if t_after >= next_plan_step as f64 * plan.dt - 1e-9 && next_plan_step < plan.steps.len() {
-            let (desired, _, _) = motion.at(t_after);
-            let err = PoseError::between(&sim.object().pose, &desired, 0.1);
-            error_over_time.push((t_after, err.cm(), err.deg()));
-            next_plan_step += 1;
-        }
-        if i % sample_every == 0 || i + 1 == steps {
-            let object = sim.object();
-            let (desired, _, _) = motion.at(t_after);
-            let contacts = sim.contacts();
-            observer.sample(&ExecSample {
-                t: t_after,
-                object,
-                desired,
-                fingers: &samples,
-                contacts: &contacts,
-                error: PoseError::between(&object.pose, &desired, 0.1),
+    }
+
+    /// The pose error at time t, if a plan step is due.
+    fn record_plan_step(&mut self, sim: &dyn Simulator, t: f64) {
+        let plan = self.ctx.plan;
+        let due = self.next_plan_step as f64 * plan.dt - PLAN_STEP_SLACK_S;
+        if t >= due && self.next_plan_step < plan.steps.len() {
+            let desired = self.ctx.motion.at(t).pose;
+            let err = PoseError::between(&sim.object().pose, &desired, self.beta);
+            self.error_over_time.push(ErrorSample {
+                t_s: t,
+                cm: err.cm(),
+                deg: err.deg(),
             });
+            self.next_plan_step += 1;
         }
     }
-    let final_pose = sim.object().pose;
-    let goal = motion.final_pose();
-    let final_error = PoseError::between(&final_pose, &goal, 0.1);
-    let wall = started.elapsed().as_secs_f64();
-    let sim_time = steps as f64 * dt;
-    Execution {
-        backend: sim.name().to_string(),
-        error_cm: final_error.cm(),
-        error_deg: final_error.deg(),
-        final_error,
-        error_over_time,
-        tracking_rms_m: if track_n > 0 {
-            (track_sq / track_n as f64).sqrt()
-        } else {
-            0.0
-        },
-        tracking_max_m: track_max,
-        dropped: final_pose.translation.vector.z < goal.translation.vector.z - 0.02,
-        knocked_over: final_error.deg() > 30.0,
-        sim_steps: steps,
-        sim_time_s: sim_time,
-        wall_time_s: wall,
-        realtime_factor: sim_time / wall.max(1e-9),
+
+    /// Hands the state at time t to the observer.
+    fn observe(&self, sim: &dyn Simulator, observer: &mut dyn ExecutionObserver, t: f64) {
+        let object = sim.object();
+        let desired = self.ctx.motion.at(t).pose;
+        let contacts = sim.contacts();
+        observer.sample(&ExecSample {
+            t,
+            object,
+            desired,
+            fingers: &self.samples,
+            contacts: &contacts,
+            error: PoseError::between(&object.pose, &desired, self.beta),
+        });
+    }
+
+    /// The execution's result once the clock has run out.
+    fn finish(self, sim: &dyn Simulator, clock: &Clock, started: Instant) -> Execution {
+        let settings = self.ctx.settings;
+        let final_pose = sim.object().pose;
+        let goal = self.ctx.motion.final_pose();
+        let final_error = PoseError::between(&final_pose, &goal, self.beta);
+        let wall = started.elapsed().as_secs_f64();
+        let sim_time = clock.steps as f64 * clock.dt;
+        Execution {
+            backend: sim.name().to_string(),
+            error_cm: final_error.cm(),
+            error_deg: final_error.deg(),
+            final_error,
+            error_over_time: self.error_over_time,
+            tracking_rms_m: self.tracking.rms(),
+            tracking_max_m: self.tracking.max,
+            dropped: final_pose.translation.vector.z < goal.translation.vector.z - settings.drop_m,
+            knocked_over: final_error.deg() > settings.knocked_over_deg,
+            sim_steps: clock.steps,
+            sim_time_s: sim_time,
+            wall_time_s: wall,
+            realtime_factor: sim_time / wall.max(1e-9),
+        }
     }
 }
 
-/// The point `offset` out along the face normal from finger c's planned contact at plan step
-/// k, at the desired object pose of time t, and that point's velocity. With offset = tip
-/// radius it is where the tip centre touches; with more, the stand-off point.
-fn face_point(
-    plan: &ContactPlan,
-    motion: &DesiredMotion,
-    c: usize,
-    k: usize,
-    t: f64,
-    offset: f64,
-) -> Option<(Point3<f64>, Vector3<f64>)> {
-    let g = contact_geometry(plan, c, k)?;
-    let (pose, v, w) = motion.at(t);
-    let p = pose * (g.location + g.normal * offset);
-    let r = p - pose.translation.vector;
-    Some((p, v + w.cross(&r.coords)))
-}
-
-/// Offsets along the normal of the touching tip centre and of the stand-off point [m].
-fn offsets(finger: &Finger, settings: &SimSettings) -> (f64, f64) {
-    (
-        finger.tip_radius - settings.press_m,
-        finger.tip_radius + settings.standoff_m,
-    )
-}
-
-/// A path from `a` to `b` that first rises above the object (at its desired pose of time t)
-/// when the straight segment would pass near it.
-fn safe_path(
-    a: Point3<f64>,
-    b: Point3<f64>,
-    motion: &DesiredMotion,
-    t: f64,
-    plan: &ContactPlan,
-) -> Vec<Point3<f64>> {
-    let (pose, _, _) = motion.at(t);
-    let half = Vector3::from(plan.object.size) / 2.0;
-    let clearance = half.norm() + 0.03;
-    let centre = pose.translation.vector;
-    // Distance from the centre to the segment.
-    let ab = b - a;
-    let s = ((centre - a.coords).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
-    let closest = a + ab * s;
-    if (closest.coords - centre).norm() >= clearance {
-        return vec![a, b];
-    }
-    let z = a.z.max(b.z).max(centre.z + clearance);
-    vec![a, Point3::new(a.x, a.y, z), Point3::new(b.x, b.y, z), b]
-}
-
-/// Builds finger c's phases from its blocks of constant region.
-fn schedule(
-    plan: &ContactPlan,
-    motion: &DesiredMotion,
-    finger: &Finger,
-    c: usize,
-    settings: &SimSettings,
-) -> FingerSchedule {
-    let dt = plan.dt;
-    let n = plan.steps.len();
-    let t_end = motion.duration();
-    let home = finger.tip(&finger.clamp(&IkSettings::default().default_posture));
-    // Blocks of constant region.
-    let mut blocks: Vec<(usize, usize, usize)> = Vec::new(); // (region, first, last)
-    for k in 0..n {
-        let r = plan.steps[k].fingers[c].region;
-        match blocks.last_mut() {
-            Some(b) if b.0 == r => b.2 = k,
-            _ => blocks.push((r, k, k)),
+/// Executes a plan open-loop on `sim`: settle, then step through the plan under impedance
+/// control, recording the pose error every plan step and sampling for `observer`.
+pub fn execute(
+    inputs: &ExecutionInputs,
+    sim: &mut dyn Simulator,
+    observer: &mut dyn ExecutionObserver,
+) -> Execution {
+    let started = Instant::now();
+    let mut run = Executor::new(inputs);
+    run.reset(sim);
+    let clock = Clock::new(inputs.settings, sim.dt(), run.ctx.motion.duration());
+    for i in 0..clock.steps {
+        let t = clock.time(i);
+        run.control(sim, t);
+        sim.set_joint_torques(&run.torques);
+        sim.step();
+        let t_after = t + clock.dt;
+        run.record_plan_step(sim, t_after);
+        if clock.samples(i) {
+            run.observe(sim, observer, t_after);
         }
     }
-    let t0 = -settings.settle_s;
-    let (touch, away) = offsets(finger, settings);
-    let mut phases = Vec::new();
-    let contacts: Vec<&(usize, usize, usize)> = blocks.iter().filter(|b| b.0 != 0).collect();
-    let start = match contacts.first() {
-        Some(b) if b.1 == 0 => face_point(plan, motion, c, 0, 0.0, away).map_or(home, |x| x.0),
-        _ => home,
-    };
-    let (mut cur, mut cur_t) = (start, t0);
-    for &&(_, first, last) in &contacts {
-        let ta = first as f64 * dt;
-        let tb = (last + 1) as f64 * dt;
-        let s_a = face_point(plan, motion, c, first, ta, away).map_or(cur, |x| x.0);
-        let approach_start = (ta - settings.approach_s).max(cur_t);
-        if approach_start > cur_t {
-            phases.push((
-                cur_t,
-                approach_start,
-                Phase::Move(safe_path(cur, s_a, motion, ta, plan)),
-            ));
-            cur = s_a;
-        }
-        let c_a = face_point(plan, motion, c, first, ta, touch).map_or(cur, |x| x.0);
-        phases.push((approach_start, ta, Phase::Move(vec![cur, c_a])));
-        phases.push((ta, tb.min(t_end), Phase::Contact { first, last }));
-        cur_t = tb;
-        cur = face_point(plan, motion, c, last, tb, touch).map_or(cur, |x| x.0);
-        if tb < t_end {
-            let s_b = face_point(plan, motion, c, last, tb, away).map_or(cur, |x| x.0);
-            let t_r = (tb + settings.retreat_s).min(t_end);
-            phases.push((tb, t_r, Phase::Move(vec![cur, s_b])));
-            cur = s_b;
-            cur_t = t_r;
-        }
-    }
-    phases.push((cur_t, f64::INFINITY, Phase::Hold(cur)));
-    FingerSchedule { phases, start }
-}
-
-/// A point along a polyline at fraction s ∈ [0, 1] of its length.
-fn along(path: &[Point3<f64>], s: f64) -> Point3<f64> {
-    let lengths: Vec<f64> = path.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
-    let total: f64 = lengths.iter().sum();
-    if total < 1e-12 {
-        return path[0];
-    }
-    let mut d = s.clamp(0.0, 1.0) * total;
-    for (w, l) in path.windows(2).zip(&lengths) {
-        if d <= *l {
-            return w[0] + (w[1] - w[0]) * (d / l.max(1e-12));
-        }
-        d -= l;
-    }
-    *path.last().expect("non-empty path")
-}
-
-impl FingerSchedule {
-    /// The reference at time t.
-    fn reference(
-        &self,
-        plan: &ContactPlan,
-        motion: &DesiredMotion,
-        finger: &Finger,
-        c: usize,
-        t: f64,
-        settings: &SimSettings,
-    ) -> TipReference {
-        let still = |p: Point3<f64>| TipReference {
-            position: p,
-            velocity: Vector3::zeros(),
-            force: Vector3::zeros(),
-        };
-        let Some((a, b, phase)) = self.phases.iter().find(|(a, b, _)| t >= *a && t < *b) else {
-            return still(self.start);
-        };
-        match phase {
-            Phase::Hold(p) => still(*p),
-            Phase::Move(path) => {
-                let dur = (b - a).max(1e-9);
-                let (s, ds, _) = crate::motion::min_jerk((t - a) / dur);
-                let p = along(path, s);
-                let eps = 1e-4;
-                let ahead = along(path, (s + eps).min(1.0));
-                let dir = if (ahead - p).norm() > 0.0 {
-                    (ahead - p) / eps
-                } else {
-                    Vector3::zeros()
-                };
-                TipReference {
-                    position: p,
-                    velocity: dir * ds / dur,
-                    force: Vector3::zeros(),
-                }
-            }
-            Phase::Contact { first, last } => {
-                let dt = plan.dt;
-                let k = ((t / dt).floor() as usize).clamp(*first, *last);
-                let (touch, _) = offsets(finger, settings);
-                let (p, v) = face_point(plan, motion, c, k, t, touch)
-                    .unwrap_or((self.start, Vector3::zeros()));
-                let f0 = Vector3::from(plan.steps[k].fingers[c].force_world);
-                let f1 = if k < *last {
-                    Vector3::from(plan.steps[k + 1].fingers[c].force_world)
-                } else {
-                    f0
-                };
-                let a = (t / dt - k as f64).clamp(0.0, 1.0);
-                TipReference {
-                    position: p,
-                    velocity: v,
-                    force: f0.lerp(&f1, a),
-                }
-            }
-        }
-    }
+    run.finish(sim, &clock, started)
 }

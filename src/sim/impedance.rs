@@ -35,6 +35,17 @@ pub struct TipReference {
     pub force: Vector3<f64>,
 }
 
+impl TipReference {
+    /// Hold the tip centre still at `position`, pushing nothing.
+    pub fn still(position: Point3<f64>) -> Self {
+        Self {
+            position,
+            velocity: Vector3::zeros(),
+            force: Vector3::zeros(),
+        }
+    }
+}
+
 /// The joint torques of one finger [N·m], clamped to the model's effort limits.
 pub fn torques(
     finger: &Finger,
@@ -87,12 +98,13 @@ mod tests {
         // Damping acts on the tip velocity J q̇: a joint-2 rate of 1 rad/s moves the tip at
         // −0.32 m/s along x, so D adds Jᵀ(5 · 0.32, 0, 0).
         let qd = Vector3::new(0.0, 1.0, 0.0);
-        let still = TipReference {
-            position: tip,
-            velocity: Vector3::zeros(),
-            force: Vector3::zeros(),
-        };
-        let tau = torques(&finger, &Gains::default(), &q, &qd, &still);
+        let tau = torques(
+            &finger,
+            &Gains::default(),
+            &q,
+            &qd,
+            &TipReference::still(tip),
+        );
         let expected = Vector3::new(0.060356, -0.32 * 1.6, -0.16 * 1.6);
         assert!((tau - expected).norm() < 1e-5, "{tau} vs {expected}");
     }

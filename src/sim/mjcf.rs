@@ -7,7 +7,8 @@
 //! larger of the two geoms' coefficients); fingers touch the object only, as in Rapier.
 
 use super::{Scene, SimSettings};
-use crate::world::urdf::{Geometry, JointKind};
+use crate::world::Finger;
+use crate::world::urdf::{Geometry, Joint, JointKind, Link};
 use nalgebra::{Isometry3, UnitQuaternion};
 use std::fmt::Write;
 
@@ -30,70 +31,108 @@ fn pos(p: &Isometry3<f64>) -> String {
     format!("{} {} {}", t.x, t.y, t.z)
 }
 
+/// A contact pair of the object with another geom and its sliding friction.
+struct Pair {
+    geom: String,
+    mu: f64,
+}
+
+/// MJCF text being written, and the contact pairs to list at its end.
+struct Mjcf {
+    s: String,
+    pairs: Vec<Pair>,
+}
+
 /// The scene as MJCF text. Solver settings: elliptic friction cones with `impratio` 10 (so
 /// sticking contacts hold, as the plans assume), the implicit-fast integrator, Newton solver,
 /// `timestep` from the settings; contact softness `solref = "0.002 1"` (stiff, critically
 /// damped at a 2 ms time constant, twice the step).
 pub fn scene_mjcf(scene: &Scene, settings: &SimSettings) -> String {
-    let mut s = String::new();
-    let o = &scene.object;
-    let h = o.half_extents();
-    let i = &o.inertia;
-    let _ = writeln!(s, "<mujoco model=\"dexplan\">");
-    let _ = writeln!(s, "  <compiler angle=\"radian\"/>");
-    let _ = writeln!(
-        s,
-        "  <option timestep=\"{}\" gravity=\"0 0 -9.81\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"50\"/>",
-        settings.dt
-    );
-    let _ = writeln!(
-        s,
-        "  <default><geom contype=\"0\" conaffinity=\"0\" condim=\"3\" solref=\"0.002 1\"/></default>"
-    );
-    let _ = writeln!(s, "  <worldbody>");
-    let _ = writeln!(
-        s,
-        "    <geom name=\"ground\" type=\"plane\" size=\"5 5 0.1\" pos=\"0 0 {}\"/>",
-        scene.ground.height
-    );
-    let _ = writeln!(
-        s,
-        "    <body name=\"object\" pos=\"{}\" quat=\"{}\">",
-        pos(&scene.start),
-        quat(&scene.start.rotation)
-    );
-    let _ = writeln!(s, "      <freejoint name=\"object\"/>");
-    let _ = writeln!(
-        s,
-        "      <inertial pos=\"0 0 0\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>",
-        o.mass,
-        i[(0, 0)],
-        i[(1, 1)],
-        i[(2, 2)],
-        i[(0, 1)],
-        i[(0, 2)],
-        i[(1, 2)]
-    );
-    let _ = writeln!(
-        s,
-        "      <geom name=\"object\" type=\"box\" size=\"{} {} {}\" mass=\"0\"/>",
-        h.x, h.y, h.z
-    );
-    let _ = writeln!(s, "    </body>");
-    let mut pairs = vec![format!(
-        "    <pair geom1=\"object\" geom2=\"ground\" friction=\"{0} {0} 0.005 0.0001 0.0001\"/>",
-        scene.ground.mu
-    )];
+    let mut m = Mjcf {
+        s: String::new(),
+        pairs: Vec::new(),
+    };
+    m.header(settings);
+    let _ = writeln!(m.s, "  <worldbody>");
+    m.ground_and_object(scene);
     for (c, finger) in scene.fingers.iter().enumerate() {
-        let model = &finger.model;
+        m.finger(c, finger, scene.object.mu);
+    }
+    let _ = writeln!(m.s, "  </worldbody>");
+    m.contacts();
+    let _ = writeln!(m.s, "</mujoco>");
+    m.s
+}
+
+impl Mjcf {
+    /// The model's opening, compiler, solver options and geom defaults.
+    fn header(&mut self, settings: &SimSettings) {
+        let s = &mut self.s;
+        let _ = writeln!(s, "<mujoco model=\"dexplan\">");
+        let _ = writeln!(s, "  <compiler angle=\"radian\"/>");
         let _ = writeln!(
             s,
+            "  <option timestep=\"{}\" gravity=\"0 0 -9.81\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"50\"/>",
+            settings.dt
+        );
+        let _ = writeln!(
+            s,
+            "  <default><geom contype=\"0\" conaffinity=\"0\" condim=\"3\" solref=\"0.002 1\"/></default>"
+        );
+    }
+
+    /// The ground plane and the object on its free joint, paired with friction μₑ.
+    fn ground_and_object(&mut self, scene: &Scene) {
+        let s = &mut self.s;
+        let o = &scene.object;
+        let h = o.half_extents();
+        let i = &o.inertia;
+        let _ = writeln!(
+            s,
+            "    <geom name=\"ground\" type=\"plane\" size=\"5 5 0.1\" pos=\"0 0 {}\"/>",
+            scene.ground.height
+        );
+        let _ = writeln!(
+            s,
+            "    <body name=\"object\" pos=\"{}\" quat=\"{}\">",
+            pos(&scene.start),
+            quat(&scene.start.rotation)
+        );
+        let _ = writeln!(s, "      <freejoint name=\"object\"/>");
+        let _ = writeln!(
+            s,
+            "      <inertial pos=\"0 0 0\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>",
+            o.mass,
+            i[(0, 0)],
+            i[(1, 1)],
+            i[(2, 2)],
+            i[(0, 1)],
+            i[(0, 2)],
+            i[(1, 2)]
+        );
+        let _ = writeln!(
+            s,
+            "      <geom name=\"object\" type=\"box\" size=\"{} {} {}\" mass=\"0\"/>",
+            h.x, h.y, h.z
+        );
+        let _ = writeln!(s, "    </body>");
+        self.pairs.push(Pair {
+            geom: "ground".to_string(),
+            mu: scene.ground.mu,
+        });
+    }
+
+    /// Finger c: its base body, then one nested body per joint; its geoms paired with the
+    /// object at friction `mu`.
+    fn finger(&mut self, c: usize, finger: &Finger, mu: f64) {
+        let model = &finger.model;
+        let _ = writeln!(
+            self.s,
             "    <body name=\"f{c}_base\" pos=\"{}\" quat=\"{}\">",
             pos(&finger.base),
             quat(&finger.base.rotation)
         );
-        let mut depth = 1;
-        let mut k = 0;
+        let mut hinge = 0;
         for (j, joint) in model.joints.iter().enumerate() {
             let link = &model.links[joint.child];
             let is_tip = j + 1 == model.joints.len();
@@ -102,79 +141,102 @@ pub fn scene_mjcf(scene: &Scene, settings: &SimSettings) -> String {
             } else {
                 format!("f{c}_{}", link.name)
             };
-            let indent = "  ".repeat(depth + 2);
-            let _ = writeln!(
-                s,
-                "{indent}<body name=\"{name}\" pos=\"{}\" quat=\"{}\">",
-                pos(&joint.origin),
-                quat(&joint.origin.rotation)
-            );
+            let indent = "  ".repeat(j + 3);
+            self.open_body(&indent, &name, joint);
             if joint.kind == JointKind::Revolute {
-                let a = joint.axis;
-                let _ = writeln!(
-                    s,
-                    "{indent}  <joint name=\"{}\" type=\"hinge\" axis=\"{} {} {}\" range=\"{} {}\" limited=\"true\" damping=\"0\" armature=\"0\"/>",
-                    finger_joint_name(c, k),
-                    a.x,
-                    a.y,
-                    a.z,
-                    joint.limits.0,
-                    joint.limits.1
-                );
-                k += 1;
+                self.hinge(&indent, &finger_joint_name(c, hinge), joint);
+                hinge += 1;
             }
-            let li = &link.inertia;
-            let _ = writeln!(
-                s,
-                "{indent}  <inertial pos=\"{} {} {}\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>",
-                link.com.x,
-                link.com.y,
-                link.com.z,
-                link.mass.max(1e-6),
-                li[(0, 0)].max(1e-9),
-                li[(1, 1)].max(1e-9),
-                li[(2, 2)].max(1e-9),
-                li[(0, 1)],
-                li[(0, 2)],
-                li[(1, 2)]
+            self.inertial(&indent, link);
+            self.geoms(
+                &indent,
+                &name,
+                link,
+                is_tip.then_some(finger.tip_radius),
+                mu,
             );
-            for (g, col) in link.collisions.iter().enumerate() {
-                let geom = format!("{name}_g{g}");
-                let shape = match col.geometry {
-                    Geometry::Sphere { radius } => {
-                        let r = if is_tip { finger.tip_radius } else { radius };
-                        format!("type=\"sphere\" size=\"{r}\"")
-                    }
-                    Geometry::Cylinder { radius, length } => {
-                        format!("type=\"cylinder\" size=\"{radius} {}\"", length / 2.0)
-                    }
-                };
-                let _ = writeln!(
-                    s,
-                    "{indent}  <geom name=\"{geom}\" {shape} pos=\"{}\" quat=\"{}\" mass=\"0\"/>",
-                    pos(&col.origin),
-                    quat(&col.origin.rotation)
-                );
-                pairs.push(format!(
-                    "    <pair geom1=\"object\" geom2=\"{geom}\" friction=\"{0} {0} 0.005 0.0001 0.0001\"/>",
-                    scene.object.mu
-                ));
-            }
-            depth += 1;
         }
-        for d in (1..depth).rev() {
-            let _ = writeln!(s, "{}</body>", "  ".repeat(d + 2));
+        for d in (1..=model.joints.len()).rev() {
+            let _ = writeln!(self.s, "{}</body>", "  ".repeat(d + 2));
         }
-        let _ = writeln!(s, "    </body>");
+        let _ = writeln!(self.s, "    </body>");
     }
-    let _ = writeln!(s, "  </worldbody>");
-    let _ = writeln!(s, "  <contact>");
-    for p in pairs {
-        let _ = writeln!(s, "{p}");
+
+    /// Opens the body of a joint's child link.
+    fn open_body(&mut self, indent: &str, name: &str, joint: &Joint) {
+        let _ = writeln!(
+            self.s,
+            "{indent}<body name=\"{name}\" pos=\"{}\" quat=\"{}\">",
+            pos(&joint.origin),
+            quat(&joint.origin.rotation)
+        );
     }
-    let _ = writeln!(s, "  </contact>");
-    let _ = writeln!(s, "</mujoco>");
-    s
+
+    /// A revolute joint as a hinge with its limits, no damping and no armature.
+    fn hinge(&mut self, indent: &str, name: &str, joint: &Joint) {
+        let a = joint.axis;
+        let _ = writeln!(
+            self.s,
+            "{indent}  <joint name=\"{name}\" type=\"hinge\" axis=\"{} {} {}\" range=\"{} {}\" limited=\"true\" damping=\"0\" armature=\"0\"/>",
+            a.x, a.y, a.z, joint.limits.0, joint.limits.1
+        );
+    }
+
+    /// A link's mass properties; mass and principal moments are floored at 1e-6 kg and
+    /// 1e-9 kg·m², as MuJoCo refuses a moving body without them.
+    fn inertial(&mut self, indent: &str, link: &Link) {
+        let li = &link.inertia;
+        let _ = writeln!(
+            self.s,
+            "{indent}  <inertial pos=\"{} {} {}\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>",
+            link.com.x,
+            link.com.y,
+            link.com.z,
+            link.mass.max(1e-6),
+            li[(0, 0)].max(1e-9),
+            li[(1, 1)].max(1e-9),
+            li[(2, 2)].max(1e-9),
+            li[(0, 1)],
+            li[(0, 2)],
+            li[(1, 2)]
+        );
+    }
+
+    /// A link's collision shapes, named `{body}_g{n}`, each paired with the object at
+    /// friction `mu`; `tip_radius` replaces a tip link's sphere radius.
+    fn geoms(&mut self, indent: &str, body: &str, link: &Link, tip_radius: Option<f64>, mu: f64) {
+        for (g, col) in link.collisions.iter().enumerate() {
+            let geom = format!("{body}_g{g}");
+            let shape = match col.geometry {
+                Geometry::Sphere { radius } => {
+                    format!("type=\"sphere\" size=\"{}\"", tip_radius.unwrap_or(radius))
+                }
+                Geometry::Cylinder { radius, length } => {
+                    format!("type=\"cylinder\" size=\"{radius} {}\"", length / 2.0)
+                }
+            };
+            let _ = writeln!(
+                self.s,
+                "{indent}  <geom name=\"{geom}\" {shape} pos=\"{}\" quat=\"{}\" mass=\"0\"/>",
+                pos(&col.origin),
+                quat(&col.origin.rotation)
+            );
+            self.pairs.push(Pair { geom, mu });
+        }
+    }
+
+    /// The explicit contact pairs (see the module docs).
+    fn contacts(&mut self) {
+        let _ = writeln!(self.s, "  <contact>");
+        for p in &self.pairs {
+            let _ = writeln!(
+                self.s,
+                "    <pair geom1=\"object\" geom2=\"{}\" friction=\"{1} {1} 0.005 0.0001 0.0001\"/>",
+                p.geom, p.mu
+            );
+        }
+        let _ = writeln!(self.s, "  </contact>");
+    }
 }
 
 #[cfg(test)]

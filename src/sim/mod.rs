@@ -19,26 +19,33 @@ pub use scene::Scene;
 /// Why a simulator could not be made or used.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// The backend named is not one dexplan has.
-    #[error("unknown simulator backend `{0}` (available: {available})", available = Backend::NAMES.join(", "))]
-    UnknownBackend(String),
     /// The backend was not compiled into this binary.
     #[error(
         "the {0} backend is not in this build: build with `--features {0}` after `export MUJOCO_DYNAMIC_LINK_DIR=$(bash scripts/setup-mujoco.sh)`"
     )]
     NotBuilt(&'static str),
-    /// The scene cannot be built by this backend.
-    #[error("the {backend} backend cannot build the scene: {reason}")]
-    Scene {
-        /// Backend name.
-        backend: &'static str,
-        /// What went wrong.
-        reason: String,
+    /// A finger's joints do not form a chain (Rapier builds fingers as multibodies).
+    #[error(
+        "the rapier backend cannot build the scene: finger {finger}: joint {joint} closes a loop"
+    )]
+    JointLoop {
+        /// Finger index (0-based).
+        finger: usize,
+        /// Joint index in the finger's model.
+        joint: usize,
     },
+    /// MuJoCo refused the scene's MJCF.
+    #[cfg(feature = "mujoco")]
+    #[error("the mujoco backend cannot build the scene: {0}")]
+    Compile(mujoco_rs::error::MjModelError),
+    /// The compiled MuJoCo model lacks a body, joint or geom the scene's MJCF names.
+    #[error("the mujoco backend cannot build the scene: no {0} in the compiled model")]
+    MissingName(String),
 }
 
-/// The simulator backends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+/// The simulator backends. On the command line (`--backend`, a [`clap::ValueEnum`]) and in
+/// files they are named `rapier` and `mujoco`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
     /// Rapier (rapier3d), native Rust; the default.
@@ -49,9 +56,6 @@ pub enum Backend {
 }
 
 impl Backend {
-    /// Names accepted on the command line.
-    pub const NAMES: [&'static str; 2] = ["rapier", "mujoco"];
-
     /// The backends compiled into this build.
     pub fn available() -> Vec<Backend> {
         let mut all = vec![Backend::Rapier];
@@ -59,15 +63,6 @@ impl Backend {
             all.push(Backend::Mujoco);
         }
         all
-    }
-
-    /// The backend called `name`.
-    pub fn parse(name: &str) -> Result<Self, SimError> {
-        match name {
-            "rapier" => Ok(Backend::Rapier),
-            "mujoco" => Ok(Backend::Mujoco),
-            other => Err(SimError::UnknownBackend(other.to_string())),
-        }
     }
 
     /// Builds a simulator of this backend for `scene`.
@@ -86,7 +81,8 @@ impl Backend {
     }
 }
 
-/// The object's state as the simulator sees it, world frame.
+/// The object's pose and velocities, world frame: what a simulator reports, or what the
+/// plan's desired motion asks for at an instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObjectState {
     /// Pose of the object frame (centre of mass).
@@ -179,6 +175,12 @@ pub struct SimSettings {
     pub accept_deg: f64,
     /// Feasible plans tried in simulation before keeping the best one (default 8).
     pub max_plans: usize,
+    /// An execution reports the object dropped when it ends more than this below its desired
+    /// final height [m] (default 0.02).
+    pub drop_m: f64,
+    /// An execution reports the object knocked over when it ends more than this angle from
+    /// its desired final orientation [deg] (default 30).
+    pub knocked_over_deg: f64,
 }
 
 impl Default for SimSettings {
@@ -196,6 +198,8 @@ impl Default for SimSettings {
             accept_cm: 2.0,
             accept_deg: 10.0,
             max_plans: 8,
+            drop_m: 0.02,
+            knocked_over_deg: 30.0,
         }
     }
 }
@@ -220,6 +224,51 @@ impl SimSettings {
         non_negative("impedance.damping", self.impedance.damping)?;
         positive("accept_cm", self.accept_cm)?;
         positive("accept_deg", self.accept_deg)?;
-        at_least_one("max_plans", self.max_plans)
+        at_least_one("max_plans", self.max_plans)?;
+        positive("drop_m", self.drop_m)?;
+        require(
+            "knocked_over_deg",
+            self.knocked_over_deg,
+            self.knocked_over_deg > 0.0 && self.knocked_over_deg <= 180.0,
+            "must be in (0, 180] deg",
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::ValueEnum;
+
+    #[test]
+    fn backend_names_agree_on_the_command_line_and_in_files() {
+        let names: Vec<String> = Backend::value_variants()
+            .iter()
+            .map(|b| {
+                let cli = b.to_possible_value().expect("no skipped variant");
+                let file = serde_json::to_string(b).expect("serialises");
+                assert_eq!(file, format!("\"{}\"", cli.get_name()));
+                cli.get_name().to_string()
+            })
+            .collect();
+        assert_eq!(names, ["rapier", "mujoco"]);
+    }
+
+    #[test]
+    fn drop_and_knock_over_thresholds_are_checked() {
+        assert_eq!(SimSettings::default().validate(), Ok(()));
+        let no_drop = SimSettings {
+            drop_m: 0.0,
+            ..SimSettings::default()
+        };
+        assert_eq!(no_drop.validate().unwrap_err().field, "drop_m");
+        let past_upside_down = SimSettings {
+            knocked_over_deg: 190.0,
+            ..SimSettings::default()
+        };
+        assert_eq!(
+            past_upside_down.validate().unwrap_err().field,
+            "knocked_over_deg"
+        );
     }
 }

@@ -12,79 +12,82 @@ use mujoco_rs::prelude::*;
 use nalgebra::{Isometry3, Matrix3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::sync::Arc;
 
+/// Where a joint's coordinates sit in `qpos` and its velocities in `qvel`.
+#[derive(Debug, Clone, Copy)]
+struct JointAddress {
+    qpos: usize,
+    dof: usize,
+}
+
 /// A MuJoCo model and its data.
 pub struct MujocoSim {
     data: MjData<Arc<MjModel>>,
     dt: f64,
-    /// Addresses of each finger's three hinges in qpos and qvel.
-    hinges: Vec<[(usize, usize); 3]>,
+    /// Each finger's three hinges.
+    hinges: Vec<[JointAddress; 3]>,
     /// Body id of each finger's tip.
     tips: Vec<usize>,
-    /// qpos / qvel address of the object's free joint.
-    object: (usize, usize),
+    /// The object's free joint.
+    object: JointAddress,
     object_geom: usize,
     ground_geom: usize,
-    /// Geom id → finger index, for contact reports.
-    finger_geoms: Vec<(usize, usize)>,
+    /// The finger each geom id belongs to (`None`: the object's or the ground's), for contact
+    /// reports.
+    finger_of_geom: Vec<Option<usize>>,
 }
 
 impl MujocoSim {
     /// Compiles the scene's MJCF.
     pub fn new(scene: &Scene, settings: &SimSettings) -> Result<Self, SimError> {
-        let err = |reason: String| SimError::Scene {
-            backend: "mujoco",
-            reason,
-        };
         let xml = scene_mjcf(scene, settings);
-        let model = Arc::new(MjModel::from_xml_string(&xml).map_err(|e| err(e.to_string()))?);
+        let model = Arc::new(MjModel::from_xml_string(&xml).map_err(SimError::Compile)?);
         let id = |kind: MjtObjBase, name: &str| {
             model
                 .name_to_id(kind, name)
-                .ok_or_else(|| err(format!("no {name} in the compiled model")))
+                .ok_or_else(|| SimError::MissingName(name.to_string()))
         };
-        let joint_adr = |j: usize| {
-            (
-                model.jnt_qposadr()[j] as usize,
-                model.jnt_dofadr()[j] as usize,
-            )
+        let joint = |name: &str| {
+            let j = id(MjtObjBase::mjOBJ_JOINT, name)?;
+            Ok::<_, SimError>(JointAddress {
+                qpos: model.jnt_qposadr()[j] as usize,
+                dof: model.jnt_dofadr()[j] as usize,
+            })
         };
         let mut hinges = Vec::new();
         let mut tips = Vec::new();
-        let mut finger_geoms = Vec::new();
         for c in 0..scene.fingers.len() {
-            let mut h = [(0, 0); 3];
+            let mut h = [JointAddress { qpos: 0, dof: 0 }; 3];
             for (k, slot) in h.iter_mut().enumerate() {
-                *slot = joint_adr(id(MjtObjBase::mjOBJ_JOINT, &finger_joint_name(c, k))?);
+                *slot = joint(&finger_joint_name(c, k))?;
             }
             hinges.push(h);
             tips.push(id(MjtObjBase::mjOBJ_BODY, &finger_tip_name(c))?);
         }
-        let object = joint_adr(id(MjtObjBase::mjOBJ_JOINT, "object")?);
-        let object_geom = id(MjtObjBase::mjOBJ_GEOM, "object")?;
-        let ground_geom = id(MjtObjBase::mjOBJ_GEOM, "ground")?;
-        let body_of_geom = model.geom_bodyid().to_vec();
-        for (g, &b) in body_of_geom.iter().enumerate() {
-            for (c, _) in scene.fingers.iter().enumerate() {
-                let name = model
-                    .id_to_name(MjtObjBase::mjOBJ_BODY, b as usize)
-                    .unwrap_or_default();
-                if name.starts_with(&format!("f{c}_")) {
-                    finger_geoms.push((g, c));
-                }
-            }
-        }
-        let data = MjData::new(model.clone());
         Ok(Self {
-            data,
+            object: joint("object")?,
+            object_geom: id(MjtObjBase::mjOBJ_GEOM, "object")?,
+            ground_geom: id(MjtObjBase::mjOBJ_GEOM, "ground")?,
+            finger_of_geom: finger_of_geom(&model, scene.fingers.len()),
+            data: MjData::new(model),
             dt: settings.dt,
             hinges,
             tips,
-            object,
-            object_geom,
-            ground_geom,
-            finger_geoms,
         })
     }
+}
+
+/// The finger (of `fingers`) each geom of `model` belongs to, by its body's `f{c}_` name.
+fn finger_of_geom(model: &MjModel, fingers: usize) -> Vec<Option<usize>> {
+    model
+        .geom_bodyid()
+        .iter()
+        .map(|&b| {
+            let name = model
+                .id_to_name(MjtObjBase::mjOBJ_BODY, b as usize)
+                .unwrap_or_default();
+            (0..fingers).find(|c| name.starts_with(&format!("f{c}_")))
+        })
+        .collect()
 }
 
 impl Simulator for MujocoSim {
@@ -98,25 +101,24 @@ impl Simulator for MujocoSim {
 
     fn reset(&mut self, object: &Isometry3<f64>, fingers: &[JointAngles]) {
         self.data.reset();
-        let (qa, _) = self.object;
+        let qa = self.object.qpos;
         let t = object.translation.vector;
         let q = object.rotation;
         let qpos = self.data.qpos_mut();
         qpos[qa..qa + 7].copy_from_slice(&[t.x, t.y, t.z, q.w, q.i, q.j, q.k]);
         for (h, q) in self.hinges.iter().zip(fingers) {
-            for (k, (adr, _)) in h.iter().enumerate() {
-                qpos[*adr] = q[k];
+            for (k, adr) in h.iter().enumerate() {
+                qpos[adr.qpos] = q[k];
             }
         }
         self.data.forward();
     }
 
     fn set_joint_torques(&mut self, torques: &[Vector3<f64>]) {
-        let hinges = self.hinges.clone();
         let frc = self.data.qfrc_applied_mut();
-        for (h, tau) in hinges.iter().zip(torques) {
-            for (k, (_, dof)) in h.iter().enumerate() {
-                frc[*dof] = tau[k];
+        for (h, tau) in self.hinges.iter().zip(torques) {
+            for (k, adr) in h.iter().enumerate() {
+                frc[adr.dof] = tau[k];
             }
         }
     }
@@ -126,7 +128,7 @@ impl Simulator for MujocoSim {
     }
 
     fn object(&self) -> ObjectState {
-        let (qa, va) = self.object;
+        let (qa, va) = (self.object.qpos, self.object.dof);
         let qpos = self.data.qpos();
         let qvel = self.data.qvel();
         let rot = UnitQuaternion::from_quaternion(Quaternion::new(
@@ -151,8 +153,8 @@ impl Simulator for MujocoSim {
         let (qpos, qvel) = (self.data.qpos(), self.data.qvel());
         let h = &self.hinges[c];
         JointState {
-            q: JointAngles::from_fn(|k, _| qpos[h[k].0]),
-            qd: Vector3::from_fn(|k, _| qvel[h[k].1]),
+            q: JointAngles::from_fn(|k, _| qpos[h[k].qpos]),
+            qd: Vector3::from_fn(|k, _| qvel[h[k].dof]),
         }
     }
 
@@ -174,7 +176,7 @@ impl Simulator for MujocoSim {
             };
             let with = if other == self.ground_geom {
                 ContactBody::Ground
-            } else if let Some(&(_, c)) = self.finger_geoms.iter().find(|(g, _)| *g == other) {
+            } else if let Some(c) = self.finger_of_geom.get(other).copied().flatten() {
                 ContactBody::Finger(c)
             } else {
                 continue;

@@ -15,10 +15,11 @@
 use super::{
     ContactBody, JointState, ObjectState, Scene, SimContact, SimError, SimSettings, Simulator,
 };
-use crate::world::urdf::{Geometry, JointKind};
-use crate::world::{GRAVITY, JointAngles};
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use crate::world::urdf::{Collision, Geometry, Joint, JointKind, Link};
+use crate::world::{BoxObject, Finger, GRAVITY, Ground, IkSettings, JointAngles};
+use nalgebra::{Isometry3, Matrix3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Half thickness of the ground slab [m].
 const GROUND_HALF_THICKNESS: f64 = 0.5;
@@ -65,15 +66,36 @@ fn material(builder: ColliderBuilder, mu: f64, member: Group, filter: Group) -> 
         ))
 }
 
-/// Handles of one finger's bodies: `links[i]` is URDF link i (0 = the fixed base).
+/// One revolute joint of a finger: the links it connects and its multibody joint.
 #[derive(Debug, Clone)]
+struct Hinge {
+    /// Parent link (index into [`FingerBodies::links`]).
+    parent: usize,
+    /// Child link.
+    child: usize,
+    /// Joint frame in the parent link frame at zero angle.
+    origin: Isometry3<f64>,
+    /// Rotation axis in the joint frame.
+    axis: Vector3<f64>,
+    /// The multibody joint (its rate is read from the multibody's generalised velocity).
+    handle: MultibodyJointHandle,
+}
+
+/// Handles of one finger's bodies: `links[i]` is URDF link i (0 = the fixed base).
+#[derive(Debug, Clone, Default)]
 struct FingerBodies {
     links: Vec<RigidBodyHandle>,
-    /// For each revolute joint: (parent link, child link, origin, axis in the joint frame).
-    joints: Vec<(usize, usize, Isometry3<f64>, Vector3<f64>)>,
-    /// The multibody joint of each revolute joint (its rate is read from the multibody's
-    /// generalised velocity).
-    handles: Vec<MultibodyJointHandle>,
+    /// The finger's colliders, for contact reports.
+    colliders: Vec<ColliderHandle>,
+    /// Its revolute joints, in model order.
+    hinges: Vec<Hinge>,
+}
+
+/// The object's body and its collider.
+#[derive(Debug, Clone, Copy)]
+struct ObjectBody {
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
 }
 
 /// A Rapier world holding the scene.
@@ -81,18 +103,232 @@ pub struct RapierSim {
     scene: Scene,
     settings: SimSettings,
     world: PhysicsWorld,
-    object: RigidBodyHandle,
-    object_collider: ColliderHandle,
+    object: ObjectBody,
     ground_collider: ColliderHandle,
     fingers: Vec<FingerBodies>,
-    /// Collider → finger index, for contact reports.
-    finger_colliders: Vec<(ColliderHandle, usize)>,
     torques: Vec<Vector3<f64>>,
 }
 
 const OBJECT_GROUP: Group = Group::GROUP_1;
 const GROUND_GROUP: Group = Group::GROUP_2;
 const FINGER_GROUP: Group = Group::GROUP_3;
+
+/// An f32 inertia matrix.
+fn m32(m: &Matrix3<f64>) -> Matrix {
+    Matrix::from_cols_array(&std::array::from_fn(|k| m[(k % 3, k / 3)] as f32))
+}
+
+/// An empty world with the integration parameters of the module docs.
+fn physics_world(settings: &SimSettings) -> PhysicsWorld {
+    let mut world = PhysicsWorld {
+        gravity: v32(&GRAVITY),
+        ..PhysicsWorld::default()
+    };
+    let params = &mut world.integration_parameters;
+    params.dt = settings.dt as f32;
+    params.num_solver_iterations = settings.solver_iterations;
+    params.max_ccd_substeps = 0;
+    // One Coulomb friction constraint per contact point, as the planner models the ground:
+    // Rapier's default `Simplified` model adds a twist constraint over each manifold that
+    // resists turning in the contact plane, which stalled the rotating primitive at 55°.
+    params.friction_model = FrictionModel::Coulomb;
+    // Fresh contacts every step: with Rapier's contact recycling the fingertip contacts,
+    // which slide over the faces as the cube turns, kept stale features and slipped (the
+    // rotating primitive ended 55° short; without recycling, 19°).
+    params.contact_recycling = false;
+    // Stiffer contacts than Rapier's default 30 Hz (19° → 8.7° on the rotating primitive).
+    params.contact_softness.natural_frequency = settings.contact_hz as f32;
+    world
+}
+
+/// The ground: a fixed slab whose top is at the ground's height.
+fn insert_ground(world: &mut PhysicsWorld, ground: &Ground) -> ColliderHandle {
+    let body = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(
+        0.0,
+        0.0,
+        (ground.height - GROUND_HALF_THICKNESS) as f32,
+    )));
+    world.insert_collider(
+        material(
+            ColliderBuilder::cuboid(
+                GROUND_HALF_SIZE as f32,
+                GROUND_HALF_SIZE as f32,
+                GROUND_HALF_THICKNESS as f32,
+            ),
+            ground.mu,
+            GROUND_GROUP,
+            OBJECT_GROUP,
+        ),
+        Some(body),
+    )
+}
+
+/// The object: a dynamic cuboid at `pose` with friction `mu`.
+fn insert_object(
+    world: &mut PhysicsWorld,
+    object: &BoxObject,
+    pose: &Isometry3<f64>,
+    mu: f64,
+) -> ObjectBody {
+    let body = world.insert_body(
+        RigidBodyBuilder::dynamic()
+            .pose(pose32(pose))
+            .can_sleep(false)
+            .additional_mass_properties(MassProperties::with_inertia_matrix(
+                Vector::ZERO,
+                object.mass as f32,
+                m32(&object.inertia),
+            )),
+    );
+    let h = object.half_extents();
+    let collider = world.insert_collider(
+        material(
+            ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32),
+            mu,
+            OBJECT_GROUP,
+            GROUND_GROUP | FINGER_GROUP,
+        ),
+        Some(body),
+    );
+    ObjectBody { body, collider }
+}
+
+/// A link's body: fixed for the base, else dynamic with the link's mass properties.
+fn link_body(link: &Link, is_base: bool) -> RigidBodyBuilder {
+    if is_base {
+        return RigidBodyBuilder::fixed();
+    }
+    RigidBodyBuilder::dynamic()
+        .can_sleep(false)
+        .additional_mass_properties(MassProperties::with_inertia_matrix(
+            v32(&link.com),
+            link.mass as f32,
+            m32(&link.inertia),
+        ))
+}
+
+/// A collision shape placed in its link's frame; `tip_radius` replaces a tip link's sphere
+/// radius.
+fn link_collider(col: &Collision, tip_radius: Option<f64>) -> ColliderBuilder {
+    match col.geometry {
+        Geometry::Sphere { radius } => {
+            ColliderBuilder::ball(tip_radius.unwrap_or(radius) as f32).position(pose32(&col.origin))
+        }
+        // URDF cylinders lie along z, Rapier's along y.
+        Geometry::Cylinder { radius, length } => {
+            let along_y = col.origin * UnitQuaternion::from_scaled_axis(Vector3::x() * FRAC_PI_2);
+            ColliderBuilder::cylinder((length / 2.0) as f32, radius as f32)
+                .position(pose32(&along_y))
+        }
+    }
+}
+
+/// A joint of the multibody: fixed, or a revolute joint about the URDF axis with its limits.
+fn joint_data(joint: &Joint) -> GenericJoint {
+    match joint.kind {
+        JointKind::Fixed => FixedJointBuilder::new()
+            .local_frame1(pose32(&joint.origin))
+            .local_frame2(Pose::IDENTITY)
+            .build()
+            .into(),
+        JointKind::Revolute => {
+            // The joint frame's x axis is the rotation axis.
+            let b = UnitQuaternion::rotation_between(&Vector3::x(), &joint.axis)
+                .unwrap_or_else(|| UnitQuaternion::from_scaled_axis(Vector3::z() * PI));
+            let b = Isometry3::from_parts(Translation3::identity(), b);
+            GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(pose32(&(joint.origin * b)))
+                .local_frame2(pose32(&b))
+                .limits(
+                    JointAxis::AngX,
+                    [joint.limits.0 as f32, joint.limits.1 as f32],
+                )
+                .contacts_enabled(false)
+                .build()
+        }
+    }
+}
+
+/// Moves a finger's multibody to joint angles q (a multibody starts at zero joint
+/// coordinates whatever its bodies' poses), places the link bodies by its forward
+/// kinematics, and removes Rapier's hinge damping.
+fn pose_multibody(world: &mut PhysicsWorld, hinges: &[Hinge], q: &JointAngles) {
+    let dofs: Vec<Option<usize>> = hinges
+        .iter()
+        .map(|h| {
+            let (mb, link) = world.multibody_joints.get(h.handle)?;
+            mb.link(link).map(|l| l.assembly_id())
+        })
+        .collect();
+    let Some((mb, _)) = hinges
+        .first()
+        .and_then(|h| world.multibody_joints.get_mut(h.handle))
+    else {
+        return;
+    };
+    let mut disp = vec![0.0f32; mb.ndofs()];
+    for (k, dof) in dofs.iter().enumerate() {
+        if let Some(d) = dof.and_then(|i| disp.get_mut(i)) {
+            *d = q[k] as f32;
+        }
+    }
+    mb.apply_displacements(&disp);
+    mb.forward_kinematics(&world.bodies, true);
+    // Rapier damps every multibody hinge by 0.1 N·m·s/rad unless told otherwise; the URDF
+    // declares no joint damping (and MuJoCo adds none), so remove it: on this finger it
+    // slowed the joints to a crawl (0.1 rad/s under 0.01 N·m).
+    mb.damping_mut().fill(0.0);
+}
+
+/// Finger c at joint angles q: its links as bodies with their colliders (friction `mu`),
+/// joined into one multibody.
+fn insert_finger(
+    world: &mut PhysicsWorld,
+    finger: &Finger,
+    c: usize,
+    q: &JointAngles,
+    mu: f64,
+) -> Result<FingerBodies, SimError> {
+    let frames = finger.link_frames(q);
+    let tip_link = finger.model.links.len() - 1;
+    let mut bodies = FingerBodies::default();
+    for (l, link) in finger.model.links.iter().enumerate() {
+        let body = world.insert_body(link_body(link, l == 0).pose(pose32(&frames[l])));
+        let tip_radius = (l == tip_link).then_some(finger.tip_radius);
+        for col in &link.collisions {
+            let collider = material(
+                link_collider(col, tip_radius),
+                mu,
+                FINGER_GROUP,
+                OBJECT_GROUP,
+            );
+            bodies
+                .colliders
+                .push(world.insert_collider(collider, Some(body)));
+        }
+        bodies.links.push(body);
+    }
+    for (j, joint) in finger.model.joints.iter().enumerate() {
+        let (parent, child) = (bodies.links[joint.parent], bodies.links[joint.child]);
+        let handle = world
+            .insert_multibody_joint(parent, child, joint_data(joint))
+            .ok_or(SimError::JointLoop {
+                finger: c,
+                joint: j,
+            })?;
+        if joint.kind == JointKind::Revolute {
+            bodies.hinges.push(Hinge {
+                parent: joint.parent,
+                child: joint.child,
+                origin: joint.origin,
+                axis: joint.axis,
+                handle,
+            });
+        }
+    }
+    pose_multibody(world, &bodies.hinges, q);
+    Ok(bodies)
+}
 
 impl RapierSim {
     /// Builds the scene with the object at its start pose and the fingers at the default
@@ -101,224 +337,37 @@ impl RapierSim {
         let q0: Vec<JointAngles> = scene
             .fingers
             .iter()
-            .map(|f| f.clamp(&crate::world::IkSettings::default().default_posture))
+            .map(|f| f.clamp(&IkSettings::default().default_posture))
             .collect();
-        let mut sim = Self::build(scene, settings, &scene.start, &q0)?;
-        sim.torques = vec![Vector3::zeros(); scene.fingers.len()];
-        Ok(sim)
+        Self::build(scene, settings, &scene.start, &q0)
     }
 
+    /// The world with the object at `object_pose` and finger c at joint angles `q[c]`,
+    /// inserted in this order: ground, object, fingers (the order fixes the handles, and so
+    /// the solver's order).
     fn build(
         scene: &Scene,
         settings: &SimSettings,
         object_pose: &Isometry3<f64>,
         q: &[JointAngles],
     ) -> Result<Self, SimError> {
-        let mut world = PhysicsWorld {
-            gravity: v32(&GRAVITY),
-            ..PhysicsWorld::default()
-        };
-        world.integration_parameters.dt = settings.dt as f32;
-        world.integration_parameters.num_solver_iterations = settings.solver_iterations;
-        world.integration_parameters.max_ccd_substeps = 0;
-        // One Coulomb friction constraint per contact point, as the planner models the ground:
-        // Rapier's default `Simplified` model adds a twist constraint over each manifold that
-        // resists turning in the contact plane, which stalled the rotating primitive at 55°.
-        world.integration_parameters.friction_model = FrictionModel::Coulomb;
-        // Fresh contacts every step: with Rapier's contact recycling the fingertip contacts,
-        // which slide over the faces as the cube turns, kept stale features and slipped (the
-        // rotating primitive ended 55° short; without recycling, 19°).
-        world.integration_parameters.contact_recycling = false;
-        // Stiffer contacts than Rapier's default 30 Hz (19° → 8.7° on the rotating primitive).
-        world
-            .integration_parameters
-            .contact_softness
-            .natural_frequency = settings.contact_hz as f32;
-        let mu_obj = scene.object.mu.max(scene.ground.mu);
-        // Ground.
-        let ground_body = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(
-            0.0,
-            0.0,
-            (scene.ground.height - GROUND_HALF_THICKNESS) as f32,
-        )));
-        let ground_collider = world.insert_collider(
-            material(
-                ColliderBuilder::cuboid(
-                    GROUND_HALF_SIZE as f32,
-                    GROUND_HALF_SIZE as f32,
-                    GROUND_HALF_THICKNESS as f32,
-                ),
-                scene.ground.mu,
-                GROUND_GROUP,
-                OBJECT_GROUP,
-            ),
-            Some(ground_body),
-        );
-        // Object.
-        let o = &scene.object;
-        let inertia =
-            Matrix::from_cols_array(&std::array::from_fn(|k| o.inertia[(k % 3, k / 3)] as f32));
-        let object = world.insert_body(
-            RigidBodyBuilder::dynamic()
-                .pose(pose32(object_pose))
-                .can_sleep(false)
-                .additional_mass_properties(MassProperties::with_inertia_matrix(
-                    Vector::ZERO,
-                    o.mass as f32,
-                    inertia,
-                )),
-        );
-        let h = o.half_extents();
-        let object_collider = world.insert_collider(
-            material(
-                ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32),
-                mu_obj,
-                OBJECT_GROUP,
-                GROUND_GROUP | FINGER_GROUP,
-            ),
-            Some(object),
-        );
-        // Fingers.
-        let mut fingers = Vec::new();
-        let mut finger_colliders = Vec::new();
-        for (c, finger) in scene.fingers.iter().enumerate() {
-            let frames = finger.link_frames(&q[c]);
-            let mut links = Vec::new();
-            for (l, link) in finger.model.links.iter().enumerate() {
-                let builder = if l == 0 {
-                    RigidBodyBuilder::fixed()
-                } else {
-                    let i = &link.inertia;
-                    let m =
-                        Matrix::from_cols_array(&std::array::from_fn(|k| i[(k % 3, k / 3)] as f32));
-                    RigidBodyBuilder::dynamic()
-                        .can_sleep(false)
-                        .additional_mass_properties(MassProperties::with_inertia_matrix(
-                            v32(&link.com),
-                            link.mass as f32,
-                            m,
-                        ))
-                };
-                let body = world.insert_body(builder.pose(pose32(&frames[l])));
-                for col in &link.collisions {
-                    let shape = match col.geometry {
-                        Geometry::Sphere { radius } => {
-                            let r = if l + 1 == finger.model.links.len() {
-                                finger.tip_radius
-                            } else {
-                                radius
-                            };
-                            ColliderBuilder::ball(r as f32)
-                        }
-                        // URDF cylinders lie along z, Rapier's along y.
-                        Geometry::Cylinder { radius, length } => {
-                            ColliderBuilder::cylinder((length / 2.0) as f32, radius as f32)
-                        }
-                    };
-                    let along_y = matches!(col.geometry, Geometry::Cylinder { .. });
-                    let local = if along_y {
-                        col.origin
-                            * UnitQuaternion::from_scaled_axis(
-                                Vector3::x() * std::f64::consts::FRAC_PI_2,
-                            )
-                    } else {
-                        col.origin
-                    };
-                    let handle = world.insert_collider(
-                        material(
-                            shape.position(pose32(&local)),
-                            scene.object.mu,
-                            FINGER_GROUP,
-                            OBJECT_GROUP,
-                        ),
-                        Some(body),
-                    );
-                    finger_colliders.push((handle, c));
-                }
-                links.push(body);
-            }
-            let mut joints = Vec::new();
-            let mut handles = Vec::new();
-            for (j, joint) in finger.model.joints.iter().enumerate() {
-                let (parent, child) = (links[joint.parent], links[joint.child]);
-                let data: GenericJoint = match joint.kind {
-                    JointKind::Fixed => FixedJointBuilder::new()
-                        .local_frame1(pose32(&joint.origin))
-                        .local_frame2(Pose::IDENTITY)
-                        .build()
-                        .into(),
-                    JointKind::Revolute => {
-                        // The joint frame's x axis is the rotation axis.
-                        let b = UnitQuaternion::rotation_between(&Vector3::x(), &joint.axis)
-                            .unwrap_or_else(|| {
-                                UnitQuaternion::from_scaled_axis(
-                                    Vector3::z() * std::f64::consts::PI,
-                                )
-                            });
-                        let b = Isometry3::from_parts(Translation3::identity(), b);
-                        joints.push((joint.parent, joint.child, joint.origin, joint.axis));
-                        GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                            .local_frame1(pose32(&(joint.origin * b)))
-                            .local_frame2(pose32(&b))
-                            .limits(
-                                JointAxis::AngX,
-                                [joint.limits.0 as f32, joint.limits.1 as f32],
-                            )
-                            .contacts_enabled(false)
-                            .build()
-                    }
-                };
-                let handle = world
-                    .insert_multibody_joint(parent, child, data)
-                    .ok_or_else(|| SimError::Scene {
-                        backend: "rapier",
-                        reason: format!("finger {c}: joint {j} closes a loop"),
-                    })?;
-                if joint.kind == JointKind::Revolute {
-                    handles.push(handle);
-                }
-            }
-            // A multibody starts at zero joint coordinates whatever the bodies' poses: move it
-            // to q, then place the link bodies by its forward kinematics.
-            let dofs: Vec<Option<usize>> = handles
-                .iter()
-                .map(|h| {
-                    let (mb, link) = world.multibody_joints.get(*h)?;
-                    mb.link(link).map(|l| l.assembly_id())
-                })
-                .collect();
-            if let Some((mb, _)) = handles
-                .first()
-                .and_then(|h| world.multibody_joints.get_mut(*h))
-            {
-                let mut disp = vec![0.0f32; mb.ndofs()];
-                for (k, dof) in dofs.iter().enumerate() {
-                    if let Some(d) = dof.and_then(|i| disp.get_mut(i)) {
-                        *d = q[c][k] as f32;
-                    }
-                }
-                mb.apply_displacements(&disp);
-                mb.forward_kinematics(&world.bodies, true);
-                // Rapier damps every multibody hinge by 0.1 N·m·s/rad unless told otherwise;
-                // the URDF declares no joint damping (and MuJoCo adds none), so remove it: on
-                // this finger it slowed the joints to a crawl (0.1 rad/s under 0.01 N·m).
-                mb.damping_mut().fill(0.0);
-            }
-            fingers.push(FingerBodies {
-                links,
-                joints,
-                handles,
-            });
-        }
+        let mut world = physics_world(settings);
+        let ground_collider = insert_ground(&mut world, &scene.ground);
+        let object_mu = scene.object.mu.max(scene.ground.mu);
+        let object = insert_object(&mut world, &scene.object, object_pose, object_mu);
+        let fingers = scene
+            .fingers
+            .iter()
+            .enumerate()
+            .map(|(c, finger)| insert_finger(&mut world, finger, c, &q[c], scene.object.mu))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             scene: scene.clone(),
             settings: settings.clone(),
             world,
             object,
-            object_collider,
             ground_collider,
             fingers,
-            finger_colliders,
             torques: vec![Vector3::zeros(); scene.fingers.len()],
         })
     }
@@ -350,19 +399,19 @@ impl Simulator for RapierSim {
                     rb.reset_torques(false);
                 }
             }
-            for (k, (parent, child, _, axis)) in fb.joints.iter().enumerate() {
+            for (k, h) in fb.hinges.iter().enumerate() {
                 let tau = self.torques.get(c).map_or(0.0, |t| t[k]);
-                let rot = pose64(self.world.bodies[fb.links[*child]].position()).rotation;
-                let torque = v32(&(rot * axis * tau));
-                self.world.bodies[fb.links[*child]].add_torque(torque, true);
-                self.world.bodies[fb.links[*parent]].add_torque(-torque, true);
+                let rot = pose64(self.world.bodies[fb.links[h.child]].position()).rotation;
+                let torque = v32(&(rot * h.axis * tau));
+                self.world.bodies[fb.links[h.child]].add_torque(torque, true);
+                self.world.bodies[fb.links[h.parent]].add_torque(-torque, true);
             }
         }
         self.world.step();
     }
 
     fn object(&self) -> ObjectState {
-        let rb = &self.world.bodies[self.object];
+        let rb = &self.world.bodies[self.object.body];
         ObjectState {
             pose: pose64(rb.position()),
             velocity: v64(rb.linvel()),
@@ -374,13 +423,13 @@ impl Simulator for RapierSim {
         let fb = &self.fingers[c];
         let mut q = JointAngles::zeros();
         let mut qd = Vector3::zeros();
-        for (k, (parent, child, origin, axis)) in fb.joints.iter().enumerate() {
-            let p = &self.world.bodies[fb.links[*parent]];
-            let ch = &self.world.bodies[fb.links[*child]];
-            let frame = pose64(p.position()) * origin;
+        for (k, h) in fb.hinges.iter().enumerate() {
+            let p = &self.world.bodies[fb.links[h.parent]];
+            let ch = &self.world.bodies[fb.links[h.child]];
+            let frame = pose64(p.position()) * h.origin;
             let rel = frame.rotation.inverse() * pose64(ch.position()).rotation;
-            q[k] = rel.scaled_axis().dot(axis);
-            if let Some((mb, link)) = self.world.multibody_joints.get(fb.handles[k]) {
+            q[k] = rel.scaled_axis().dot(&h.axis);
+            if let Some((mb, link)) = self.world.multibody_joints.get(h.handle) {
                 let dof = mb.link(link).map_or(0, |l| l.assembly_id());
                 qd[k] = mb.generalized_velocity()[dof] as f64;
             }
@@ -405,30 +454,27 @@ impl Simulator for RapierSim {
     fn contacts(&self) -> Vec<SimContact> {
         let dt = self.settings.dt;
         let mut out = Vec::new();
-        for pair in self
-            .world
-            .narrow_phase
-            .contact_pairs_with(self.object_collider)
-        {
-            let other = if pair.collider1 == self.object_collider {
+        let object = self.object.collider;
+        for pair in self.world.narrow_phase.contact_pairs_with(object) {
+            let other = if pair.collider1 == object {
                 pair.collider2
             } else {
                 pair.collider1
             };
             let with = if other == self.ground_collider {
                 ContactBody::Ground
-            } else if let Some(&(_, c)) = self.finger_colliders.iter().find(|(h, _)| *h == other) {
+            } else if let Some(c) = self
+                .fingers
+                .iter()
+                .position(|f| f.colliders.contains(&other))
+            {
                 ContactBody::Finger(c)
             } else {
                 continue;
             };
             // The normal points from collider 1 to collider 2; the object feels +n·λ when
             // it is collider 2.
-            let sign = if pair.collider2 == self.object_collider {
-                1.0
-            } else {
-                -1.0
-            };
+            let sign = if pair.collider2 == object { 1.0 } else { -1.0 };
             let c1 = &self.world.colliders[pair.collider1];
             for m in pair.manifolds() {
                 let n = v64(m.data.normal);
