@@ -92,8 +92,8 @@ enum Command {
         #[arg(long, default_value = "out/suite")]
         out: PathBuf,
         /// Simulator backend.
-        #[arg(long, default_value = "rapier")]
-        backend: String,
+        #[arg(long, value_enum, default_value_t)]
+        backend: Backend,
         /// Write one Rerun recording per task into the output folder.
         #[arg(long)]
         record: bool,
@@ -238,8 +238,8 @@ struct PlanOutputArgs {
 #[derive(clap::Args)]
 struct SimArgs {
     /// Simulator backend.
-    #[arg(long, default_value = "rapier")]
-    backend: String,
+    #[arg(long, value_enum, default_value_t)]
+    backend: Backend,
     /// Write a Rerun recording (plan and execution) here (.rrd).
     #[arg(long)]
     record: Option<PathBuf>,
@@ -430,7 +430,6 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     json,
                 },
         } => {
-            let backend = Backend::parse(&backend).context("--backend")?;
             let mut task = Task::load(&scenario)?;
             task.planner.mcts = search.settings(&task)?;
             let policy = guide(search.model.as_deref(), &[&task])?;
@@ -462,7 +461,6 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     json,
                 },
         } => {
-            let backend = Backend::parse(&backend).context("--backend")?;
             let task = Task::load(&scenario)?;
             let plan = ContactPlan::load(&plan_file)?;
             plan.check_matches(&task).map_err(|why| {
@@ -515,7 +513,6 @@ fn run(cli: Cli) -> Result<ExitCode> {
             bless,
             model,
         } => {
-            let backend = Backend::parse(&backend).context("--backend")?;
             if threads == 0 {
                 anyhow::bail!("--threads must be at least 1");
             }

@@ -7,7 +7,7 @@ use crate::plan::mcts::{Search, SearchStatus};
 use crate::plan::policy::PolicyValue;
 use crate::record::{RecordError, Recorder};
 use crate::scenario::ScenarioError;
-use crate::sim::execute::{Execution, execute};
+use crate::sim::execute::{Execution, ExecutionInputs, execute};
 use crate::sim::{Backend, Scene, SimError};
 use crate::task::Task;
 use serde::{Deserialize, Serialize};
@@ -188,13 +188,13 @@ pub fn execute_plan(
         Some(r) => r,
         None => &mut none,
     };
-    Ok(execute(
+    let inputs = ExecutionInputs {
         plan,
-        &scene.fingers,
-        sim.as_mut(),
-        &task.sim,
-        observer,
-    ))
+        fingers: &scene.fingers,
+        settings: &task.sim,
+        beta: task.planner.score.beta,
+    };
+    Ok(execute(&inputs, sim.as_mut(), observer))
 }
 
 /// Results already in a results file (for resuming); unreadable lines are skipped.
