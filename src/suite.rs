@@ -8,7 +8,7 @@ use crate::plan::policy::PolicyValue;
 use crate::pool;
 use crate::record::{RecordError, Recorder};
 use crate::scenario::{Scenario, ScenarioError};
-use crate::sim::execute::{Execution, execute};
+use crate::sim::execute::{Execution, ExecutionInputs, execute};
 use crate::sim::{Backend, Scene, SimError};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -258,13 +258,13 @@ pub fn execute_plan(
         Some(r) => r,
         None => &mut none,
     };
-    Ok(execute(
+    let inputs = ExecutionInputs {
         plan,
-        &scene.fingers,
-        sim.as_mut(),
-        &scenario.sim,
-        observer,
-    ))
+        fingers: &scene.fingers,
+        settings: &scenario.sim,
+        beta: scenario.problem.settings().score.beta,
+    };
+    Ok(execute(&inputs, sim.as_mut(), observer))
 }
 
 /// Results already in a results file (for resuming); unreadable lines are skipped.
