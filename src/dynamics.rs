@@ -1,18 +1,10 @@
 //! Rigid-body dynamics shared by the planner and the simulator harness: semi-implicit Euler
 //! integration of the object under a contact wrench plus gravity, and the pose error D.
 
+use crate::motion::Wrench;
 use crate::world::{BoxObject, GRAVITY};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
-
-/// The total contact wrench on the object at one step, about the centre of mass, world axes.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Wrench {
-    /// Force [N].
-    pub force: Vector3<f64>,
-    /// Torque about the centre of mass [N·m].
-    pub torque: Vector3<f64>,
-}
 
 /// Integrates the object from rest at `start` under `wrenches[k]` (plus gravity) applied over
 /// step k, with semi-implicit Euler: v ← v + Δt·a, ω ← ω + Δt·α, then p ← p + Δt·v and

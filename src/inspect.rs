@@ -91,8 +91,8 @@ impl InspectReport {
                     sliding_contacts: count(&|k| {
                         contacts[k].iter().filter(|c| c.sliding.is_some()).count()
                     }),
-                    force_range: bounds(&|k| wrenches[k].0),
-                    torque_range: bounds(&|k| wrenches[k].1),
+                    force_range: bounds(&|k| wrenches[k].force),
+                    torque_range: bounds(&|k| wrenches[k].torque),
                     reachable: (0..task.fingers.len())
                         .map(|c| {
                             task.regions

@@ -2,9 +2,9 @@
 //! desired motion, with the per-step ground contacts and wrenches derived from them. A leaf
 //! domain type: it knows nothing of planner or simulator settings.
 
-use crate::motion::{Goal, Trajectory, desired_wrench};
+use crate::motion::{Goal, Trajectory, Wrench, desired_wrench};
 use crate::world::{BoxObject, Finger, Ground, GroundContact, Region};
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3};
 
 /// The parts a task is assembled from (see [`Task`] for their meaning).
 #[derive(Debug, Clone)]
@@ -53,7 +53,7 @@ pub struct Task {
     /// Environment contacts at every step (from the desired motion).
     pub ground_contacts: Vec<Vec<GroundContact>>,
     /// Desired force [N] and torque [N·m] about the centre of mass at every step, world axes.
-    pub wrenches: Vec<(Vector3<f64>, Vector3<f64>)>,
+    pub wrenches: Vec<Wrench>,
 }
 
 impl Task {

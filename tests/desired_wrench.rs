@@ -3,16 +3,16 @@
 
 mod common;
 
-use dexplan::dynamics::{PoseError, Wrench, integrate};
+use dexplan::dynamics::{PoseError, integrate};
 use dexplan::motion::se3;
 
 #[test]
 fn a_static_cube_needs_exactly_its_weight() {
     let task = common::primitive("S").task;
     for t in 0..24 {
-        let (f, tau) = task.wrenches[t];
-        assert_eq!(f, nalgebra::Vector3::new(0.0, 0.0, 0.5 * 9.81));
-        assert_eq!(tau, nalgebra::Vector3::zeros());
+        let w = task.wrenches[t];
+        assert_eq!(w.force, nalgebra::Vector3::new(0.0, 0.0, 0.5 * 9.81));
+        assert_eq!(w.torque, nalgebra::Vector3::zeros());
     }
 }
 
@@ -21,17 +21,11 @@ fn integrating_the_desired_wrench_ends_near_the_goal() {
     for name in ["S", "SC", "R", "L", "P"] {
         let task = common::primitive(name).task;
         let n = task.trajectory.len();
-        let wrenches: Vec<Wrench> = task.wrenches[..n - 1]
-            .iter()
-            .map(|(f, t)| Wrench {
-                force: *f,
-                torque: *t,
-            })
-            .collect();
+        let wrenches = &task.wrenches[..n - 1];
         let poses = integrate(
             &task.object,
             &task.start,
-            &wrenches,
+            wrenches,
             task.trajectory.timing.dt,
         );
         let err = PoseError::between(&poses[n - 1], &task.trajectory.final_pose(), 0.1);

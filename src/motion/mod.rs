@@ -6,4 +6,4 @@ pub mod se3;
 mod trajectory;
 
 pub use primitive::{Goal, Primitive};
-pub use trajectory::{Timing, Trajectory, desired_wrench, min_jerk, screw_state};
+pub use trajectory::{Timing, Trajectory, Wrench, desired_wrench, min_jerk, screw_state};

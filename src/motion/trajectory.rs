@@ -148,11 +148,20 @@ impl Trajectory {
 
 /// The total wrench the contacts must apply at the centre of mass, world axes (SPEC §1):
 /// f = m(a − g) [N], τ = I_w α + ω × I_w ω [N·m].
-pub fn desired_wrench(object: &BoxObject, s: &BodyState) -> (Vector3<f64>, Vector3<f64>) {
+pub fn desired_wrench(object: &BoxObject, s: &BodyState) -> Wrench {
     let iw = object.inertia_world(&s.pose);
     let w = s.angular_velocity;
-    (
-        (s.acceleration - GRAVITY) * object.mass,
-        iw * s.angular_acceleration + w.cross(&(iw * w)),
-    )
+    Wrench {
+        force: (s.acceleration - GRAVITY) * object.mass,
+        torque: iw * s.angular_acceleration + w.cross(&(iw * w)),
+    }
+}
+
+/// A force and a torque about the object's centre of mass, world axes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Wrench {
+    /// Force [N].
+    pub force: Vector3<f64>,
+    /// Torque about the centre of mass [N·m].
+    pub torque: Vector3<f64>,
 }

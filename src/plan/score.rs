@@ -1,7 +1,8 @@
 //! Scoring a contact sequence (SPEC §2, §3): solve the contact optimisation, integrate the
 //! object under the solved forces, and judge the pose distance D by its reward.
 
-use crate::dynamics::{PoseError, Wrench, integrate};
+use crate::dynamics::{PoseError, integrate};
+use crate::motion::Wrench;
 use crate::plan::Problem;
 use crate::plan::admm::{self, AdmmSolution, AdmmStatus};
 use crate::plan::plan_file::{
@@ -125,7 +126,7 @@ fn applied_wrenches(task: &Task, seq: &ContactSequence, sol: &AdmmSolution) -> A
         let fingers = finger_contacts(task, seq, sol, t, &mut total);
         let ground = ground_contacts(task, sol, t, &mut total);
         let state = &task.trajectory.steps[t];
-        let (f_des, tau_des) = task.wrenches[t];
+        let desired = task.wrenches[t];
         applied.steps.push(PlanStep {
             desired: PlanDesired {
                 position: v3(&state.pose.translation.vector),
@@ -138,8 +139,8 @@ fn applied_wrenches(task: &Task, seq: &ContactSequence, sol: &AdmmSolution) -> A
             fingers,
             ground,
             residual: PlanResidual {
-                force: (total.force - f_des).norm(),
-                torque: (total.torque - tau_des).norm(),
+                force: (total.force - desired.force).norm(),
+                torque: (total.torque - desired.torque).norm(),
             },
         });
         applied.wrenches.push(total);

@@ -501,7 +501,7 @@ fn torque_residuals(
         .map(|t| {
             let forces = layout.forces(t, z);
             let s = &layout.steps[t];
-            let mut g = -task.wrenches[t].1;
+            let mut g = -task.wrenches[t].torque;
             for (slot, f) in s.fingers.iter().zip(&forces.fingers) {
                 g += layout.lever(task, slot.block, &x[slot.block], t).cross(f);
             }
@@ -539,7 +539,7 @@ fn assemble(
             finger_locations[t][slot.finger] = Some(region.point(&x[slot.block]));
         }
         let total: Vector3<f64> = forces.fingers.iter().chain(&forces.ground).sum();
-        force_residual = force_residual.max((total - task.wrenches[t].0).norm());
+        force_residual = force_residual.max((total - task.wrenches[t].force).norm());
         ground_forces.push(forces.ground);
     }
     let torque_residual = largest_norm(&torque_residuals(task, layout, &x, &z));
@@ -604,7 +604,7 @@ mod tests {
                 for (t, (s, step_levers)) in layout.steps.iter().zip(&levers).enumerate() {
                     // Direct: r = R_t (c + t₁u + t₂v) from the raw region data.
                     let pose = &task.trajectory.steps[t].pose;
-                    let mut direct = -task.wrenches[t].1;
+                    let mut direct = -task.wrenches[t].torque;
                     for f in &s.fingers {
                         let b = &layout.blocks[f.block];
                         let region = &task.regions[b.region - 1];
@@ -622,7 +622,7 @@ mod tests {
                         direct += g.lever.cross(&force);
                     }
                     // z-update matrix.
-                    let mut bz = -task.wrenches[t].1;
+                    let mut bz = -task.wrenches[t].torque;
                     for e in zstep::torque_rows(&layout, step_levers, t) {
                         bz[e.row] += e.coeff * z[e.var];
                     }

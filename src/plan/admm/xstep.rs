@@ -40,7 +40,7 @@ pub(crate) struct BlockTerm {
 pub(crate) fn affine_torque(task: &Task, layout: &Layout, z: &[f64], t: usize) -> AffineTorque {
     let forces = layout.forces(t, z);
     let s = &layout.steps[t];
-    let mut g0 = -task.wrenches[t].1;
+    let mut g0 = -task.wrenches[t].torque;
     for (slot, f) in s.ground.iter().zip(&forces.ground) {
         g0 += slot.lever.cross(f);
     }

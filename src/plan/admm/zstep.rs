@@ -97,9 +97,9 @@ fn step_key(
     let s = &layout.steps[t];
     let mut key = Vec::with_capacity(64);
     let mut put = |v: &Vector3<f64>| key.extend(v.iter().map(|x| x.to_bits()));
-    let (f, tau) = &task.wrenches[t];
-    put(f);
-    put(tau);
+    let desired = &task.wrenches[t];
+    put(&desired.force);
+    put(&desired.torque);
     put(u);
     for (slot, r) in s.fingers.iter().zip(levers) {
         put(r);
@@ -224,7 +224,7 @@ impl Qp {
         };
         self.force_cost(&s, inputs.settings.ground_force_weight);
         self.torque_penalty(inputs, &s, t);
-        self.force_balance(&s, inputs.task.wrenches[t].0);
+        self.force_balance(&s, inputs.task.wrenches[t].force);
         self.force_bounds(&s, inputs.settings);
         let narrow = 1.0 - inputs.settings.friction_margin;
         let mu = Friction {
@@ -265,7 +265,7 @@ impl Qp {
         for i in 0..3 {
             self.zero.a.push(row + i, w + i, -1.0);
         }
-        let c = inputs.task.wrenches[t].1 - inputs.u[t];
+        let c = inputs.task.wrenches[t].torque - inputs.u[t];
         self.zero.b.extend(c.iter());
     }
 
@@ -586,7 +586,7 @@ mod tests {
             t: usize,
         ) -> Self {
             let maps = dense_maps(layout, levers, settings, t);
-            let c = task.wrenches[t].1 - u;
+            let c = task.wrenches[t].torque - u;
             let bmap = &maps.torque;
             let p = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(maps.weight.clone()))
                 + bmap.transpose() * bmap * rho;
@@ -596,7 +596,7 @@ mod tests {
                 let a = maps.force.row(i).iter().copied().collect();
                 rows.zero.push(DenseRow {
                     a,
-                    b: task.wrenches[t].0[i],
+                    b: task.wrenches[t].force[i],
                 });
             }
             Self { p, q, rows }
