@@ -145,9 +145,9 @@ fn a_saved_model_loads_with_identical_outputs() {
     };
     let a = model.predict(&state).unwrap();
     let b = back.predict(&state).unwrap();
-    assert_eq!(a.0.to_bits(), b.0.to_bits());
-    assert_eq!(a.2.to_bits(), b.2.to_bits());
-    assert_eq!(a.1, b.1);
+    assert_eq!(a.feasible.to_bits(), b.feasible.to_bits());
+    assert_eq!(a.value.to_bits(), b.value.to_bits());
+    assert_eq!(a.prior, b.prior);
 }
 
 #[test]
@@ -201,11 +201,13 @@ fn the_search_path_agrees_with_the_tensor_path() {
             goal: &g,
             legal: &legal,
         };
-        let (p1, prior1, v1) = model.predict(&state).unwrap();
-        let (p2, prior2, v2) = learned.predict(&state);
+        let tensor = model.predict(&state).unwrap();
+        let plain = learned.predict(&state);
+        let (p1, p2) = (tensor.feasible, plain.feasible);
         assert!((p1 - p2).abs() < 1e-5, "classifier {p1} vs {p2}");
+        let (v1, v2) = (tensor.value, plain.value);
         assert!((v1 - v2).abs() < 1e-5, "value {v1} vs {v2}");
-        for (a, b) in prior1.iter().zip(&prior2) {
+        for (a, b) in tensor.prior.iter().zip(&plain.prior) {
             assert!((a - b).abs() < 1e-5, "prior {a} vs {b}");
         }
     }

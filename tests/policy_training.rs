@@ -79,7 +79,8 @@ fn the_policy_value_network_overfits_a_tiny_set() {
             goal: &s.goal,
             legal: &s.legal,
         };
-        let (_, prior, value) = model.predict(&view).unwrap();
+        let prediction = model.predict(&view).unwrap();
+        let (prior, value) = (prediction.prior, prediction.value);
         let target = s.legal[s.policy.iter().position(|&p| p == 1.0).unwrap()] as usize;
         assert!(
             prior[target] > 0.95,
@@ -136,7 +137,7 @@ fn probability(model: &dexplan::learn::Model, s: &Sample) -> f64 {
         goal: &s.goal,
         legal: &s.legal,
     };
-    model.predict(&view).unwrap().0
+    model.predict(&view).unwrap().feasible
 }
 
 /// Share of fresh positives the trained classifier calls positive.

@@ -1,82 +1,33 @@
-//! Self-play data collection (paper III-A-5, SPEC §5): PVMCTS in training mode (guided by the
-//! untrained guide, or by a model in a later round) on random SC composites, every expanded node of each tree one sample, written as a versioned JSON-lines
-//! file that a collection cut short resumes.
+//! Self-play data collection (paper III-A-5, SPEC §5) into versioned JSON-lines files.
+//!
+//! PVMCTS runs in training mode (guided by the untrained guide, or by a model in a later round)
+//! on random SC composites; every expanded node of each tree is one sample, and a collection cut
+//! short resumes.
 //!
 //! A sample is the state (modes chosen so far), its goal λ_n, its legal actions, the policy
 //! target (the children's visit counts, normalised), the value target (the node's mean backed-up
 //! value Q) and the reward: the best reward of any evaluated sequence through the state. A
 //! sample is positive when that reward is above zero, i.e. the state has a feasible completion.
 
-use super::LearnError;
+use super::error::{DataFault, LearnError};
 use super::features::{ActionSpace, GOAL_FEATURES, goal_features};
-use super::model::{Learned, Model};
-use super::tasks::{TEST_SEED_BASE, composite_task};
-use crate::plan::mcts::{Exploration, MctsSettings, Search};
+use super::model::{Learned, load_guide};
+use super::records::CollectSettings;
+use super::tasks::composite_task;
+use crate::plan::mcts::{Exploration, MctsSettings, NodeRecord, Search, SearchOutcome};
 use crate::plan::modes::Mode;
 use crate::plan::policy::{PolicyValue, Uniform, intermediate_goal};
-use crate::settings::{Invalid, at_least_one, positive};
 use crate::task::Task;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeSet, HashMap};
-use std::io::{BufRead, Write};
-use std::path::{Path, PathBuf};
+use std::fs::File;
+use std::io::{BufRead, Seek, Write};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// The dataset format this version writes and reads.
 pub const DATA_FORMAT: &str = "dexplan.data/1";
-
-/// What a collection does; stored in the dataset's first line (a resumed collection must match).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CollectSettings {
-    /// The base scenario (only its motion is replaced).
-    pub scenario: PathBuf,
-    /// Number of tasks; task i uses the motion seed `seed + i`.
-    pub tasks: usize,
-    /// SC segments per task (2 gives the paper's T = 96).
-    pub segments: usize,
-    /// Evaluations per search (SPEC: 200).
-    pub budget: usize,
-    /// First motion seed; also the search seed of task i is `seed + i`.
-    pub seed: u64,
-    /// Temperature τ of the softmax(U/τ) selection (the authors' 0.1).
-    pub temperature: f64,
-    /// The model guiding the searches (a later self-play round); none: the untrained guide.
-    #[serde(default)]
-    pub model: Option<PathBuf>,
-}
-
-impl Default for CollectSettings {
-    fn default() -> Self {
-        Self {
-            scenario: PathBuf::from(super::tasks::COLLECT_SCENARIO),
-            tasks: 300,
-            segments: 2,
-            budget: 200,
-            seed: 0,
-            temperature: 0.1,
-            model: None,
-        }
-    }
-}
-
-impl CollectSettings {
-    /// Checks every value; on failure the field and why.
-    pub fn validate(&self) -> Result<(), Invalid> {
-        at_least_one("tasks", self.tasks)?;
-        at_least_one("segments", self.segments)?;
-        at_least_one("budget", self.budget)?;
-        positive("temperature", self.temperature)?;
-        if self.seed.saturating_add(self.tasks as u64) > TEST_SEED_BASE {
-            return Err(Invalid::new(
-                "seed",
-                format!("seeds from {TEST_SEED_BASE} on are kept for test tasks"),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// One training sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -128,6 +79,7 @@ pub struct TaskRecord {
     pub samples: Vec<Sample>,
 }
 
+/// The first line of a dataset file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Header {
@@ -144,73 +96,90 @@ pub struct Dataset {
     pub tasks: Vec<TaskRecord>,
 }
 
+/// A sample with the motion seed of its task (the split of training keeps a motion on one side).
+#[derive(Debug, Clone, Copy)]
+pub struct MotionSample<'a> {
+    /// The motion seed of the sample's task.
+    pub motion: u64,
+    /// The sample.
+    pub sample: &'a Sample,
+}
+
 impl Dataset {
     /// Reads a dataset file; a cut-off last line (a collection killed while writing) is
     /// ignored, any other bad line is an error naming the line.
     pub fn load(path: &Path) -> Result<Self, LearnError> {
-        let (header, tasks, _) = read_lines(path)?;
-        let mut tasks = tasks;
-        tasks.sort_by_key(|t| t.index);
+        let mut file = DataFile::read(path)?;
+        file.tasks.sort_by_key(|t| t.index);
         Ok(Self {
-            settings: header.settings,
-            tasks,
+            settings: file.header.settings,
+            tasks: file.tasks,
         })
     }
 
     /// Every sample with the motion seed of its task.
-    pub fn samples(&self) -> impl Iterator<Item = (u64, &Sample)> + Clone {
+    pub fn samples(&self) -> impl Iterator<Item = MotionSample<'_>> + Clone {
         let seed = self.settings.seed;
-        self.tasks
-            .iter()
-            .flat_map(move |t| t.samples.iter().map(move |s| (seed + t.index as u64, s)))
+        self.tasks.iter().flat_map(move |t| {
+            t.samples.iter().map(move |sample| MotionSample {
+                motion: seed + t.index as u64,
+                sample,
+            })
+        })
     }
 }
 
-/// Parses a dataset file: the header, the complete task lines, and the byte length of the
+/// A dataset file as parsed: the header, the complete task lines, and the byte length of the
 /// good part (where a resumed collection goes on writing).
-fn read_lines(path: &Path) -> Result<(Header, Vec<TaskRecord>, u64), LearnError> {
-    let file = std::fs::File::open(path).map_err(|e| LearnError::io(path, e))?;
-    let reader = std::io::BufReader::new(file);
-    let mut lines = Vec::new();
-    for line in reader.split(b'\n') {
-        lines.push(line.map_err(|e| LearnError::io(path, e))?);
-    }
-    let bad = |line: usize, reason: String| LearnError::Data {
-        file: path.to_path_buf(),
-        line,
-        reason,
-    };
-    let first = lines
-        .first()
-        .ok_or_else(|| bad(1, "empty file: no header".into()))?;
-    let header: Header = serde_json::from_slice(first).map_err(|e| bad(1, e.to_string()))?;
-    if header.format != DATA_FORMAT {
-        return Err(bad(
-            1,
-            format!(
-                "format `{}`, this dexplan reads `{DATA_FORMAT}`",
-                header.format
-            ),
-        ));
-    }
-    let mut good = first.len() as u64 + 1;
-    let mut tasks = Vec::new();
-    let count = lines.len();
-    for (i, line) in lines.iter().enumerate().skip(1) {
-        if line.is_empty() {
-            continue;
+struct DataFile {
+    header: Header,
+    tasks: Vec<TaskRecord>,
+    good_bytes: u64,
+}
+
+impl DataFile {
+    fn read(path: &Path) -> Result<Self, LearnError> {
+        let file = File::open(path).map_err(|e| LearnError::io(path, e))?;
+        let reader = std::io::BufReader::new(file);
+        let mut lines = Vec::new();
+        for line in reader.split(b'\n') {
+            lines.push(line.map_err(|e| LearnError::io(path, e))?);
         }
-        match serde_json::from_slice::<TaskRecord>(line) {
-            Ok(t) => {
-                tasks.push(t);
-                good += line.len() as u64 + 1;
+        let bad = |line: usize, reason: DataFault| LearnError::Data {
+            file: path.to_path_buf(),
+            line,
+            reason,
+        };
+        let first = lines.first().ok_or_else(|| bad(1, DataFault::Empty))?;
+        let header: Header = serde_json::from_slice(first).map_err(|e| bad(1, e.into()))?;
+        if header.format != DATA_FORMAT {
+            let found = header.format.clone();
+            let reads = DATA_FORMAT;
+            return Err(bad(1, DataFault::OtherFormat { found, reads }));
+        }
+        let mut good_bytes = first.len() as u64 + 1;
+        let mut tasks = Vec::new();
+        let count = lines.len();
+        for (i, line) in lines.iter().enumerate().skip(1) {
+            if line.is_empty() {
+                continue;
             }
-            // A last line without its newline is a write that was cut off.
-            Err(_) if i + 1 == count => break,
-            Err(e) => return Err(bad(i + 1, e.to_string())),
+            match serde_json::from_slice::<TaskRecord>(line) {
+                Ok(t) => {
+                    tasks.push(t);
+                    good_bytes += line.len() as u64 + 1;
+                }
+                // A last line without its newline is a write that was cut off.
+                Err(_) if i + 1 == count => break,
+                Err(e) => return Err(bad(i + 1, e.into())),
+            }
         }
+        Ok(Self {
+            header,
+            tasks,
+            good_bytes,
+        })
     }
-    Ok((header, tasks, good))
 }
 
 /// Replaces the first line of a dataset file.
@@ -226,58 +195,88 @@ fn rewrite_header(path: &Path, header: &Header) -> Result<(), LearnError> {
     std::fs::write(path, out).map_err(|e| LearnError::io(path, e))
 }
 
-/// The samples of one search: every expanded node.
-fn samples_of(task: &Task, search: &Search, space: &ActionSpace) -> Vec<Sample> {
-    let outcome = search.outcome();
-    // Best reward of an evaluated sequence through each prefix, and the next mode it takes.
-    let mut best: HashMap<&[Mode], (f64, usize)> = HashMap::new();
+/// The best reward of an evaluated sequence through a state, and the next mode it takes.
+#[derive(Debug, Clone, Copy)]
+struct BestThrough {
+    /// The reward (0: none feasible).
+    reward: f64,
+    /// Action index of the mode the sequence takes next.
+    next: usize,
+}
+
+/// [`BestThrough`] of every prefix of the evaluated sequences.
+fn best_through<'o>(
+    outcome: &'o SearchOutcome,
+    space: &ActionSpace,
+) -> HashMap<&'o [Mode], BestThrough> {
+    let mut best: HashMap<&[Mode], BestThrough> = HashMap::new();
     for (seq, r) in &outcome.evaluated {
         for k in 0..seq.modes.len() {
             let next = space.index(&seq.modes[k]).unwrap_or(0);
-            let e = best.entry(&seq.modes[..k]).or_insert((0.0, next));
-            if *r > e.0 {
-                *e = (*r, next);
+            let e = best
+                .entry(&seq.modes[..k])
+                .or_insert(BestThrough { reward: 0.0, next });
+            if *r > e.reward {
+                *e = BestThrough { reward: *r, next };
             }
         }
     }
+    best
+}
+
+/// The sample of one expanded node; `None` if a mode is outside the action space.
+fn sample_of(
+    task: &Task,
+    node: &NodeRecord,
+    best: &HashMap<&[Mode], BestThrough>,
+    space: &ActionSpace,
+) -> Option<Sample> {
+    let modes = space.indices(&node.chosen)?;
+    let BestThrough { reward, next } =
+        best.get(node.chosen.as_slice())
+            .copied()
+            .unwrap_or(BestThrough {
+                reward: 0.0,
+                next: 0,
+            });
+    let total: f64 = node.child_visits.iter().sum();
+    let policy = if total > 0.0 {
+        node.child_visits
+            .iter()
+            .map(|v| (v / total) as f32)
+            .collect()
+    } else if reward > 0.0 {
+        node.legal
+            .iter()
+            .map(|&a| if a == next { 1.0 } else { 0.0 })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let value = if node.visits > 0.0 {
+        (node.value_sum / node.visits).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let horizon = task.planner.mcts.goal_horizon;
+    Some(Sample {
+        modes: modes.iter().map(|&m| m as u8).collect(),
+        goal: goal_features(&intermediate_goal(task, node.chosen.len(), horizon)),
+        legal: node.legal.iter().map(|&a| a as u8).collect(),
+        policy,
+        value: value as f32,
+        reward: reward as f32,
+    })
+}
+
+/// The samples of one search: every expanded node.
+fn samples_of(task: &Task, search: &Search, space: &ActionSpace) -> Vec<Sample> {
+    let outcome = search.outcome();
+    let best = best_through(&outcome, space);
     search
         .expanded_nodes()
-        .into_iter()
-        .filter_map(|node| {
-            let modes = space.indices(&node.chosen)?;
-            let (reward, next) = best
-                .get(node.chosen.as_slice())
-                .copied()
-                .unwrap_or((0.0, 0));
-            let total: f64 = node.child_visits.iter().sum();
-            let policy = if total > 0.0 {
-                node.child_visits
-                    .iter()
-                    .map(|v| (v / total) as f32)
-                    .collect()
-            } else if reward > 0.0 {
-                node.legal
-                    .iter()
-                    .map(|&a| if a == next { 1.0 } else { 0.0 })
-                    .collect()
-            } else {
-                Vec::new()
-            };
-            let value = if node.visits > 0.0 {
-                (node.value_sum / node.visits).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            Some(Sample {
-                modes: modes.iter().map(|&m| m as u8).collect(),
-                goal: goal_features(&intermediate_goal(task, node.chosen.len(), horizon)),
-                legal: node.legal.iter().map(|&a| a as u8).collect(),
-                policy,
-                value: value as f32,
-                reward: reward as f32,
-            })
-        })
+        .iter()
+        .filter_map(|node| sample_of(task, node, &best, space))
         .collect()
 }
 
@@ -315,6 +314,87 @@ pub fn collect_task(
     })
 }
 
+/// The dataset file a collection appends to, and the tasks it holds already.
+struct Appender<'p> {
+    path: &'p Path,
+    file: File,
+    have: BTreeSet<usize>,
+}
+
+impl<'p> Appender<'p> {
+    /// Opens `path` for `settings`: resumes it when it exists (and not `fresh`), else starts
+    /// it with the header.
+    fn open(settings: &CollectSettings, path: &'p Path, fresh: bool) -> Result<Self, LearnError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| LearnError::io(dir, e))?;
+        }
+        let header = Header {
+            format: DATA_FORMAT.into(),
+            settings: settings.clone(),
+        };
+        if path.exists() && !fresh {
+            return Self::resume(path, &header);
+        }
+        let mut file = File::create(path).map_err(|e| LearnError::io(path, e))?;
+        let line = serde_json::to_string(&header).expect("the header serialises");
+        writeln!(file, "{line}").map_err(|e| LearnError::io(path, e))?;
+        Ok(Self {
+            path,
+            file,
+            have: BTreeSet::new(),
+        })
+    }
+
+    /// Keeps the complete tasks of a file collected with the same settings (the number of
+    /// tasks may grow), drops a cut-off last line, and goes on at the end.
+    fn resume(path: &'p Path, header: &Header) -> Result<Self, LearnError> {
+        let old = DataFile::read(path)?;
+        let same = CollectSettings {
+            tasks: header.settings.tasks,
+            ..old.header.settings.clone()
+        };
+        if same != header.settings {
+            return Err(LearnError::Data {
+                file: path.to_path_buf(),
+                line: 1,
+                reason: DataFault::OtherSettings,
+            });
+        }
+        if old.header.settings.tasks != header.settings.tasks {
+            // Rewrite the header so the file says how many tasks it was asked for.
+            rewrite_header(path, header)?;
+        }
+        let have = old.tasks.iter().map(|t| t.index).collect();
+        let good_bytes = DataFile::read(path)?.good_bytes;
+        let io = |e| LearnError::io(path, e);
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(io)?;
+        file.set_len(good_bytes).map_err(io)?;
+        file.seek(std::io::SeekFrom::End(0)).map_err(io)?;
+        Ok(Self { path, file, have })
+    }
+
+    /// Writes one task's line and flushes it.
+    fn append(&mut self, record: &TaskRecord) -> Result<(), LearnError> {
+        let line = serde_json::to_string(record).expect("a task record serialises");
+        writeln!(self.file, "{line}")
+            .and_then(|_| self.file.flush())
+            .map_err(|e| LearnError::io(self.path, e))
+    }
+}
+
+/// The guide of the searches: the settings' model (checked against the first task) or the
+/// untrained one.
+fn collection_guide(settings: &CollectSettings) -> Result<Option<Learned>, LearnError> {
+    let Some(path) = &settings.model else {
+        return Ok(None);
+    };
+    let probe = composite_task(&settings.scenario, settings.segments, settings.seed)?;
+    load_guide(path, &[&probe]).map(Some)
+}
+
 /// Collects `settings.tasks` tasks into `out` with `workers` searches in parallel, calling
 /// `done` after each task is written. An existing file with the same settings (the number of
 /// tasks aside) is resumed: its tasks are kept and skipped, a cut-off last line dropped; with
@@ -327,67 +407,33 @@ pub fn collect(
     fresh: bool,
     done: &mut dyn FnMut(&TaskRecord),
 ) -> Result<usize, LearnError> {
-    settings
-        .validate()
-        .map_err(|Invalid { field, reason }| LearnError::Settings { field, reason })?;
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| LearnError::io(dir, e))?;
-    }
-    let header = Header {
-        format: DATA_FORMAT.into(),
-        settings: settings.clone(),
-    };
-    let mut have = BTreeSet::new();
-    let mut file = if out.exists() && !fresh {
-        let (old, tasks, _) = read_lines(out)?;
-        // The number of tasks may grow; everything else must match.
-        let same = CollectSettings {
-            tasks: settings.tasks,
-            ..old.settings.clone()
-        };
-        if same != *settings {
-            return Err(LearnError::Data {
-                file: out.to_path_buf(),
-                line: 1,
-                reason: "collected with other settings; pass --fresh to start over".into(),
-            });
-        }
-        if old.settings.tasks != settings.tasks {
-            // Rewrite the header so the file says how many tasks it was asked for.
-            rewrite_header(out, &header)?;
-        }
-        have.extend(tasks.iter().map(|t| t.index));
-        let (_, _, good) = read_lines(out)?;
-        let f = std::fs::OpenOptions::new()
-            .write(true)
-            .open(out)
-            .map_err(|e| LearnError::io(out, e))?;
-        f.set_len(good).map_err(|e| LearnError::io(out, e))?;
-        let mut f = f;
-        use std::io::Seek;
-        f.seek(std::io::SeekFrom::End(0))
-            .map_err(|e| LearnError::io(out, e))?;
-        f
-    } else {
-        let mut f = std::fs::File::create(out).map_err(|e| LearnError::io(out, e))?;
-        let line = serde_json::to_string(&header).expect("the header serialises");
-        writeln!(f, "{line}").map_err(|e| LearnError::io(out, e))?;
-        f
-    };
-    let learned = match &settings.model {
-        Some(path) => {
-            let model = Model::load(path)?;
-            let probe = composite_task(&settings.scenario, settings.segments, settings.seed)?;
-            model.check_task(&probe, path)?;
-            Some(Learned::new(model, "trained")?)
-        }
-        None => None,
-    };
+    settings.validate()?;
+    let mut appender = Appender::open(settings, out, fresh)?;
+    let learned = collection_guide(settings)?;
     let guide: &dyn PolicyValue = match &learned {
         Some(l) => l,
         None => &Uniform,
     };
-    let todo: Vec<usize> = (0..settings.tasks).filter(|i| !have.contains(i)).collect();
+    let todo: Vec<usize> = (0..settings.tasks)
+        .filter(|i| !appender.have.contains(i))
+        .collect();
+    run_pool(settings, &todo, guide, workers, &mut |record| {
+        appender.append(&record)?;
+        done(&record);
+        Ok(())
+    })
+}
+
+/// Runs [`collect_task`] on the tasks `todo` with `workers` threads, handing each record to
+/// `sink` on this thread as it finishes; the first error stops the workers. Returns the number
+/// of records handed over.
+fn run_pool(
+    settings: &CollectSettings,
+    todo: &[usize],
+    guide: &dyn PolicyValue,
+    workers: usize,
+    sink: &mut dyn FnMut(TaskRecord) -> Result<(), LearnError>,
+) -> Result<usize, LearnError> {
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let (send, receive) = std::sync::mpsc::channel();
@@ -395,7 +441,7 @@ pub fn collect(
     std::thread::scope(|scope| -> Result<(), LearnError> {
         for _ in 0..workers.max(1) {
             let send = send.clone();
-            let (todo, next, stop) = (&todo, &next, &stop);
+            let (next, stop) = (&next, &stop);
             scope.spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
                     let k = next.fetch_add(1, Ordering::Relaxed);
@@ -408,21 +454,11 @@ pub fn collect(
         }
         drop(send);
         for result in receive {
-            let record = match result {
-                Ok(r) => r,
-                Err(e) => {
-                    stop.store(true, Ordering::Relaxed);
-                    return Err(e);
-                }
-            };
-            let line = serde_json::to_string(&record).expect("a task record serialises");
-            let write = writeln!(file, "{line}").and_then(|_| file.flush());
-            if let Err(e) = write {
+            if let Err(e) = result.and_then(&mut *sink) {
                 stop.store(true, Ordering::Relaxed);
-                return Err(LearnError::io(out, e));
+                return Err(e);
             }
             written += 1;
-            done(&record);
         }
         Ok(())
     })?;

@@ -1,14 +1,16 @@
-//! Model files (`dexplan.model/1`: format, the training settings and data it came from, both
-//! networks' weights) and the learned [`PolicyValue`]: the classifier gates the policy-value
-//! network (a state it calls negative, probability at or below the model's gate, gets value 0
-//! and a uniform prior), and the prior is masked to the legal actions and renormalised.
+//! Model files (`dexplan.model/1`) and the learned [`PolicyValue`] that guides the search.
+//!
+//! A model file holds the format, the training settings and data it came from, both networks'
+//! weights. In the guide the classifier gates the policy-value network (a state it calls
+//! negative, probability at or below the model's gate, gets value 0 and a uniform prior), and the
+//! prior is masked to the legal actions and renormalised.
 
-use super::LearnError;
-use super::data::CollectSettings;
-use super::features::{ActionSpace, goal_features};
-use super::infer::Compiled;
+use super::error::{LearnError, ModelFault};
+use super::features::{ActionSpace, GOAL_FEATURES, goal_features};
+use super::infer::{Compiled, sigmoid};
 use super::net::{Batch, Net, NetKind, Normalization, StateView, StoredTensor};
-use super::train::TrainSettings;
+use super::records::TrainSettings;
+pub use super::records::{DataSummary, FitReport};
 use crate::plan::policy::{PolicyInput, PolicyValue};
 use crate::task::Task;
 use serde::{Deserialize, Serialize};
@@ -17,46 +19,6 @@ use std::path::Path;
 
 /// The model format this version writes and reads.
 pub const MODEL_FORMAT: &str = "dexplan.model/1";
-
-/// Where the training data came from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DataSummary {
-    /// The dataset files, as given to `dexplan train`.
-    pub files: Vec<String>,
-    /// How each was collected.
-    pub settings: Vec<CollectSettings>,
-    /// Tasks in it.
-    pub tasks: usize,
-    /// Samples in it.
-    pub samples: usize,
-    /// Positive samples (a feasible completion known).
-    pub positives: usize,
-    /// Tasks held out for validation.
-    pub validation_tasks: usize,
-}
-
-/// How fitting one network went.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FitReport {
-    /// Training samples.
-    pub samples: usize,
-    /// Validation samples.
-    pub validation_samples: usize,
-    /// Weight of a positive sample in the loss (classifier: the class ratio).
-    pub positive_weight: f64,
-    /// Epochs run.
-    pub epochs: usize,
-    /// The epoch whose weights were kept.
-    pub best_epoch: usize,
-    /// Its training loss.
-    pub train_loss: f64,
-    /// Its validation loss.
-    pub validation_loss: f64,
-    /// Its validation accuracy (balanced for the classifier, top-1 for the policy).
-    pub validation_accuracy: f64,
-}
 
 /// Everything in a model file but the weights.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,40 +85,24 @@ impl Model {
     /// Reads a model file; a corrupt file, another format or weights that do not fit the
     /// layer sizes are errors naming the field.
     pub fn load(path: &Path) -> Result<Self, LearnError> {
-        let bad = |field: &str, reason: String| LearnError::Model {
+        let bad = |field: &'static str, reason: ModelFault| LearnError::Model {
             file: path.to_path_buf(),
-            field: field.into(),
+            field,
             reason,
         };
         let text = std::fs::read_to_string(path).map_err(|e| LearnError::io(path, e))?;
-        #[derive(Deserialize)]
-        struct Format {
-            format: Option<String>,
-        }
-        let format = serde_json::from_str::<Format>(&text)
-            .map_err(|e| bad("format", format!("not a model file: {e}")))?
-            .format
-            .ok_or_else(|| bad("format", "missing: not a model file".into()))?;
-        if format != MODEL_FORMAT {
-            return Err(bad(
-                "format",
-                format!("`{format}`, this dexplan reads `{MODEL_FORMAT}`"),
-            ));
-        }
+        check_format(&text).map_err(|reason| bad("format", reason))?;
         let file: ModelFile =
-            serde_json::from_str(&text).map_err(|e| bad("(file)", format!("corrupt: {e}")))?;
+            serde_json::from_str(&text).map_err(|e| bad("(file)", ModelFault::Corrupt(e)))?;
         let info = file.info;
-        let actions = ActionSpace::new(info.fingers, info.regions).len();
-        if info.normalization.mean.len() != super::features::GOAL_FEATURES
-            || info.normalization.std.len() != super::features::GOAL_FEATURES
-        {
-            return Err(bad(
-                "info.normalization",
-                "needs one mean and one deviation per goal feature".into(),
-            ));
+        let norm = &info.normalization;
+        if norm.mean.len() != GOAL_FEATURES || norm.std.len() != GOAL_FEATURES {
+            return Err(bad("info.normalization", ModelFault::Normalization));
         }
-        let net = |kind, stored: &BTreeMap<String, StoredTensor>, field: &str| {
-            Net::restore(kind, &info.training.net, actions, stored).map_err(|r| bad(field, r))
+        let actions = ActionSpace::new(info.fingers, info.regions).len();
+        let net = |kind, stored: &BTreeMap<String, StoredTensor>, field| {
+            Net::restore(kind, &info.training.net, actions, stored)
+                .map_err(|fault| bad(field, ModelFault::Parameters(Box::new(fault))))
         };
         let classifier = net(NetKind::Classifier, &file.classifier, "classifier")?;
         let policy_value = net(NetKind::PolicyValue, &file.policy_value, "policy_value")?;
@@ -170,46 +116,30 @@ impl Model {
     /// Refuses a task the model was not trained for (another hand, object regions or goal
     /// horizon).
     pub fn check_task(&self, task: &Task, path: &Path) -> Result<(), LearnError> {
-        let bad = |field: &str, model: usize, task_value: usize, what: &str| LearnError::Model {
-            file: path.to_path_buf(),
-            field: field.into(),
-            reason: format!(
-                "the model was trained for {model} {what}, task `{}` has {task_value}",
-                task.name
-            ),
+        let require_same = |field, model: usize, task_value: usize, what| {
+            if model == task_value {
+                return Ok(());
+            }
+            Err(LearnError::Model {
+                file: path.to_path_buf(),
+                field,
+                reason: ModelFault::OtherTask {
+                    model,
+                    what,
+                    task: task.name.clone(),
+                    task_value,
+                },
+            })
         };
         let i = &self.info;
-        if i.fingers != task.fingers.len() {
-            return Err(bad(
-                "info.fingers",
-                i.fingers,
-                task.fingers.len(),
-                "fingers",
-            ));
-        }
-        if i.regions != task.regions.len() {
-            return Err(bad(
-                "info.regions",
-                i.regions,
-                task.regions.len(),
-                "regions",
-            ));
-        }
+        require_same("info.fingers", i.fingers, task.fingers.len(), "fingers")?;
+        require_same("info.regions", i.regions, task.regions.len(), "regions")?;
         let h = task.planner.mcts.goal_horizon;
-        if i.goal_horizon != h {
-            return Err(bad(
-                "info.goal_horizon",
-                i.goal_horizon,
-                h,
-                "goal-horizon steps",
-            ));
-        }
-        Ok(())
+        require_same("info.goal_horizon", i.goal_horizon, h, "goal-horizon steps")
     }
 
-    /// The classifier's probability that the state has a feasible completion, the prior over
-    /// the whole action space (illegal actions 0) and the value.
-    pub fn predict(&self, state: &StateView) -> Result<(f64, Vec<f64>, f64), LearnError> {
+    /// What the networks say of `state`, through candle (a batch of one).
+    pub fn predict(&self, state: &StateView) -> Result<Prediction, LearnError> {
         let actions = self.policy_value.actions;
         let batch = Batch::new(
             std::slice::from_ref(state),
@@ -217,7 +147,7 @@ impl Model {
             &self.info.normalization,
         )?;
         let z = self.classifier.forward(&batch, None)?.head.flatten_all()?;
-        let p = 1.0 / (1.0 + (-(z.to_vec1::<f32>()?[0] as f64)).exp());
+        let feasible = sigmoid(z.to_vec1::<f32>()?[0] as f64);
         let out = self.policy_value.forward(&batch, None)?;
         let logp: Vec<f32> = out.head.flatten_all()?.to_vec1()?;
         let mut prior: Vec<f64> = logp.iter().map(|&l| (l as f64).exp()).collect();
@@ -232,8 +162,52 @@ impl Model {
         }
         let v = out.value.expect("the policy-value net has a value");
         let value = v.flatten_all()?.to_vec1::<f32>()?[0] as f64;
-        Ok((p, prior, value))
+        Ok(Prediction {
+            feasible,
+            prior,
+            value,
+        })
     }
+}
+
+/// The format of a model file's text must be this version's.
+fn check_format(text: &str) -> Result<(), ModelFault> {
+    #[derive(Deserialize)]
+    struct Format {
+        format: Option<String>,
+    }
+    let format = serde_json::from_str::<Format>(text)
+        .map_err(ModelFault::NotAModel)?
+        .format
+        .ok_or(ModelFault::NoFormat)?;
+    if format != MODEL_FORMAT {
+        return Err(ModelFault::OtherFormat {
+            found: format,
+            reads: MODEL_FORMAT,
+        });
+    }
+    Ok(())
+}
+
+/// What the networks say of one state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// The classifier's probability that the state has a feasible completion.
+    pub feasible: f64,
+    /// The prior over the whole action space (illegal actions 0).
+    pub prior: Vec<f64>,
+    /// The policy-value network's value in [0, 1].
+    pub value: f64,
+}
+
+/// The guide of the model file at `path`, refused unless it was trained for every one of
+/// `tasks` (its hand, object regions and goal horizon); named `trained` in reports.
+pub fn load_guide(path: &Path, tasks: &[&Task]) -> Result<Learned, LearnError> {
+    let model = Model::load(path)?;
+    for task in tasks {
+        model.check_task(task, path)?;
+    }
+    Learned::new(model, "trained")
 }
 
 /// The learned guide of the search (single-state queries through [`Compiled`] networks).
@@ -263,15 +237,17 @@ impl Learned {
         &self.model
     }
 
-    /// As [`Model::predict`]: the classifier's probability, the prior over the whole action
-    /// space (illegal actions 0) and the value.
-    pub fn predict(&self, state: &StateView) -> (f64, Vec<f64>, f64) {
+    /// As [`Model::predict`], through the plain-loop networks; the prior is the softmax over the
+    /// legal actions.
+    pub fn predict(&self, state: &StateView) -> Prediction {
         let norm = &self.model.info.normalization;
-        let (z, _) = self.classifier.forward(state, norm);
-        let p = 1.0 / (1.0 + (-z[0]).exp());
-        let (logp, value) = self.policy_value.forward(state, norm);
-        let prior = logp.iter().map(|l| l.exp()).collect();
-        (p, prior, value.unwrap_or(0.0))
+        let logit = self.classifier.forward(state, norm).head[0];
+        let out = self.policy_value.forward(state, norm);
+        Prediction {
+            feasible: sigmoid(logit),
+            prior: out.head.iter().map(|l| l.exp()).collect(),
+            value: out.value.unwrap_or(0.0),
+        }
     }
 }
 
@@ -295,14 +271,17 @@ impl PolicyValue for Learned {
             goal: &goal,
             legal: &legal,
         };
-        let (p, prior, value) = self.predict(&state);
-        if p <= self.model.info.gate {
+        let prediction = self.predict(&state);
+        if prediction.feasible <= self.model.info.gate {
             return uniform();
         }
-        let prior: Vec<f64> = legal.iter().map(|&a| prior[a as usize]).collect();
+        let prior: Vec<f64> = legal
+            .iter()
+            .map(|&a| prediction.prior[a as usize])
+            .collect();
         let total: f64 = prior.iter().sum();
         if total.is_finite() && total > 0.0 {
-            (prior.iter().map(|x| x / total).collect(), value)
+            (prior.iter().map(|x| x / total).collect(), prediction.value)
         } else {
             uniform()
         }

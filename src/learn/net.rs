@@ -6,15 +6,22 @@
 //! training). The policy-value network ends in a prior over the modes (illegal ones masked out
 //! before the softmax) and a value σ(·) ∈ [0, 1]; the classifier in one logit, "this state has a
 //! feasible completion".
+//!
+//! The layers ask a [`VarBuilder`] for their parameters by name and shape; its backend draws
+//! them from the project's seeded generator (a new network) or reads them from a model file,
+//! and keeps each as a [`Var`] in the network's [`VarMap`] (what the optimiser trains).
 
-use super::LearnError;
+use super::error::{LearnError, ParameterFault};
 use super::features::GOAL_FEATURES;
-use candle_core::{D, DType, Device, Tensor, Var};
+use candle_core::{D, DType, Device, Shape, Tensor, Var};
+use candle_nn::var_builder::SimpleBackend;
+use candle_nn::{Init, Linear, Module, VarBuilder, VarMap};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::Mutex;
 
 /// Layer sizes, shared by both networks' files.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,9 +73,17 @@ pub struct StateView<'a> {
 pub struct Batch {
     rows: usize,
     goal: Tensor,
-    steps: Vec<(Tensor, Tensor)>,
+    steps: Vec<Step>,
     last: Tensor,
     legal: Tensor,
+}
+
+/// Step k of the recurrent layer over a batch.
+struct Step {
+    /// The k-th mode of each row (the start token past a row's last mode).
+    modes: Tensor,
+    /// 1 where the row has a k-th mode, 0 where its state stays as it is (rows × 1).
+    mask: Tensor,
 }
 
 /// Mean and standard deviation of each goal feature over the training data.
@@ -136,10 +151,10 @@ impl Batch {
                 .iter()
                 .map(|s| if k < s.modes.len() { 1.0 } else { 0.0 })
                 .collect();
-            steps.push((
-                Tensor::from_vec(idx, rows, dev)?,
-                Tensor::from_vec(mask, (rows, 1), dev)?,
-            ));
+            steps.push(Step {
+                modes: Tensor::from_vec(idx, rows, dev)?,
+                mask: Tensor::from_vec(mask, (rows, 1), dev)?,
+            });
         }
         Ok(Self {
             rows,
@@ -148,11 +163,6 @@ impl Batch {
             last: Tensor::from_vec(last, (rows, actions + 1), dev)?,
             legal: Tensor::from_vec(legal, (rows, actions), dev)?,
         })
-    }
-
-    /// The legal-action mask (rows × actions, 1 = legal).
-    pub fn legal(&self) -> &Tensor {
-        &self.legal
     }
 }
 
@@ -165,18 +175,6 @@ pub struct Outputs {
     pub value: Option<Tensor>,
 }
 
-/// One of the two networks with its parameters.
-#[derive(Debug, Clone)]
-pub struct Net {
-    /// Which network.
-    pub kind: NetKind,
-    /// Layer sizes.
-    pub config: NetConfig,
-    /// Size of the action space.
-    pub actions: usize,
-    params: BTreeMap<String, Var>,
-}
-
 /// A parameter as stored in a model file: shape and row-major values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -187,76 +185,356 @@ pub struct StoredTensor {
     pub data: Vec<f32>,
 }
 
-impl Net {
-    /// The parameter names and shapes of a network.
-    fn shapes(kind: NetKind, config: &NetConfig, actions: usize) -> Vec<(String, Vec<usize>)> {
-        let h = config.recurrent;
-        let mut out = vec![
-            ("rnn.embed".to_string(), vec![actions + 1, h]),
-            ("rnn.w".to_string(), vec![h, h]),
-            ("rnn.b".to_string(), vec![h]),
-        ];
-        let mut width = GOAL_FEATURES + h + actions + 1;
-        let hidden = match kind {
-            NetKind::PolicyValue => &config.trunk,
-            NetKind::Classifier => &config.classifier,
-        };
-        for (i, &w) in hidden.iter().enumerate() {
-            out.push((format!("hidden{i}.w"), vec![width, w]));
-            out.push((format!("hidden{i}.b"), vec![w]));
-            width = w;
-        }
-        match kind {
-            NetKind::PolicyValue => {
-                out.push(("policy.w".into(), vec![width, actions]));
-                out.push(("policy.b".into(), vec![actions]));
-                out.push(("value.w".into(), vec![width, 1]));
-                out.push(("value.b".into(), vec![1]));
-            }
-            NetKind::Classifier => {
-                out.push(("logit.w".into(), vec![width, 1]));
-                out.push(("logit.b".into(), vec![1]));
-            }
-        }
-        out
+/// The recurrent layer h_k = tanh(E[m_k] + h_{k−1} W + b), its parameters as the model file
+/// stores them (`rnn.embed`, `rnn.w`, `rnn.b`).
+///
+/// Not a [`Linear`]: that would add the bias to h W before E[m_k], and the trained models'
+/// rounding comes from the sum in the order above.
+#[derive(Debug, Clone)]
+pub struct Recurrent {
+    /// E: one row per mode plus the start token ((actions + 1) × width).
+    pub embed: Tensor,
+    /// W (width × width, inputs × outputs).
+    pub w: Tensor,
+    /// b (width).
+    pub b: Tensor,
+}
+
+impl Recurrent {
+    fn new(actions: usize, width: usize, vb: &VarBuilder) -> candle_core::Result<Self> {
+        Ok(Self {
+            embed: vb.get_with_hints((actions + 1, width), "embed", uniform(actions + 1))?,
+            w: vb.get_with_hints((width, width), "w", uniform(width))?,
+            // A bias takes the fan-in of its layer's weight.
+            b: vb.get_with_hints(width, "b", uniform(width))?,
+        })
     }
 
-    /// A network with weights drawn uniformly from ±1/√fan-in (PyTorch's default), seeded.
+    /// The state after each row's modes (rows × width).
+    fn forward(&self, batch: &Batch) -> candle_core::Result<Tensor> {
+        let width = self.w.dim(0)?;
+        let mut h = Tensor::zeros((batch.rows, width), DType::F32, &Device::Cpu)?;
+        for step in &batch.steps {
+            let x = self.embed.index_select(&step.modes, 0)?;
+            let next = (x + h.matmul(&self.w)?)?.broadcast_add(&self.b)?.tanh()?;
+            h = (&h + (next - &h)?.broadcast_mul(&step.mask)?)?;
+        }
+        Ok(h)
+    }
+}
+
+/// The output layers of a network.
+#[derive(Debug, Clone)]
+pub enum Heads {
+    /// The policy-value network's: logits over the actions (`policy`) and the value's logit
+    /// (`value`).
+    PolicyValue {
+        /// Logits over the actions.
+        policy: Linear,
+        /// The value's logit.
+        value: Linear,
+    },
+    /// The classifier's logit (`logit`).
+    Classifier {
+        /// The logit.
+        logit: Linear,
+    },
+}
+
+impl Heads {
+    fn new(
+        kind: NetKind,
+        inputs: usize,
+        actions: usize,
+        vb: &VarBuilder,
+    ) -> candle_core::Result<Self> {
+        Ok(match kind {
+            NetKind::PolicyValue => Self::PolicyValue {
+                policy: linear(inputs, actions, &vb.pp("policy"))?,
+                value: linear(inputs, 1, &vb.pp("value"))?,
+            },
+            NetKind::Classifier => Self::Classifier {
+                logit: linear(inputs, 1, &vb.pp("logit"))?,
+            },
+        })
+    }
+
+    /// The outputs from the last hidden layer's `x`; the prior masked to `batch`'s legal actions.
+    fn forward(&self, x: &Tensor, batch: &Batch) -> candle_core::Result<Outputs> {
+        Ok(match self {
+            Self::PolicyValue { policy, value } => {
+                let logits = policy.forward(x)?;
+                let masked = (logits + batch.legal.affine(1e4, -1e4)?)?;
+                Outputs {
+                    head: candle_nn::ops::log_softmax(&masked, D::Minus1)?,
+                    value: Some(candle_nn::ops::sigmoid(&value.forward(x)?)?),
+                }
+            }
+            Self::Classifier { logit } => Outputs {
+                head: logit.forward(x)?,
+                value: None,
+            },
+        })
+    }
+}
+
+/// The layers of a network, over the parameters in its [`VarMap`].
+#[derive(Debug, Clone)]
+pub struct Layers {
+    /// The recurrent layer over the modes chosen so far.
+    pub recurrent: Recurrent,
+    /// The ReLU layers (`hidden0`, `hidden1`, …).
+    pub hidden: Vec<Linear>,
+    /// The output layers.
+    pub heads: Heads,
+}
+
+impl Layers {
+    /// Asks `vb` for every parameter, in the order the seeded initialisation draws them.
+    fn new(
+        kind: NetKind,
+        config: &NetConfig,
+        actions: usize,
+        vb: &VarBuilder,
+    ) -> candle_core::Result<Self> {
+        let recurrent = Recurrent::new(actions, config.recurrent, &vb.pp("rnn"))?;
+        let mut inputs = GOAL_FEATURES + config.recurrent + actions + 1;
+        let mut hidden = Vec::new();
+        for (i, &outputs) in kind.hidden(config).iter().enumerate() {
+            hidden.push(linear(inputs, outputs, &vb.pp(format!("hidden{i}")))?);
+            inputs = outputs;
+        }
+        let heads = Heads::new(kind, inputs, actions, vb)?;
+        Ok(Self {
+            recurrent,
+            hidden,
+            heads,
+        })
+    }
+}
+
+impl NetKind {
+    /// The widths of this network's hidden layers.
+    pub fn hidden(self, config: &NetConfig) -> &[usize] {
+        match self {
+            NetKind::PolicyValue => &config.trunk,
+            NetKind::Classifier => &config.classifier,
+        }
+    }
+}
+
+/// The initialisation hint of a parameter of a layer with `fan_in` inputs: uniform on
+/// ±1/√fan-in (PyTorch's default), the bound rounded to `f32`.
+fn uniform(fan_in: usize) -> Init {
+    let bound = 1.0 / (fan_in as f32).sqrt();
+    Init::Uniform {
+        lo: -bound as f64,
+        up: bound as f64,
+    }
+}
+
+/// A dense layer y = x W + b with W stored as the model file has it (`{prefix}.w`, inputs ×
+/// outputs) and b (`{prefix}.b`). [`Linear`] holds the transpose (outputs × inputs) and
+/// transposes it back in its forward pass, so the product is the one over W as stored.
+fn linear(inputs: usize, outputs: usize, vb: &VarBuilder) -> candle_core::Result<Linear> {
+    let w = vb.get_with_hints((inputs, outputs), "w", uniform(inputs))?;
+    let b = vb.get_with_hints(outputs, "b", uniform(inputs))?;
+    Ok(Linear::new(w.t()?, Some(b)))
+}
+
+/// Where the values of a network's parameters come from as its layers ask for them.
+enum Values<'a> {
+    /// Drawn from the hint's uniform range with this generator, in the order asked.
+    Seeded(&'a Mutex<ChaCha8Rng>),
+    /// A model file's; the first parameter that does not fit leaves its fault in `fault` (a
+    /// candle error carries only a message).
+    Stored {
+        tensors: &'a BTreeMap<String, StoredTensor>,
+        fault: &'a Mutex<Option<ParameterFault>>,
+    },
+}
+
+/// The [`VarBuilder`] backend of a [`Net`]: every parameter a layer asks for becomes a [`Var`]
+/// in the network's [`VarMap`], its values taken from [`Values`].
+struct Parameters<'a> {
+    values: Values<'a>,
+    vars: VarMap,
+}
+
+impl SimpleBackend for Parameters<'_> {
+    fn get(
+        &self,
+        shape: Shape,
+        name: &str,
+        init: Init,
+        _: DType,
+        dev: &Device,
+    ) -> candle_core::Result<Tensor> {
+        let data = match &self.values {
+            Values::Seeded(rng) => {
+                let Init::Uniform { lo, up } = init else {
+                    candle_core::bail!("parameter `{name}` has no uniform initialisation");
+                };
+                let (lo, up) = (lo as f32, up as f32);
+                let mut rng = lock(rng);
+                (0..shape.elem_count())
+                    .map(|_| rng.gen_range(lo..=up))
+                    .collect()
+            }
+            Values::Stored { tensors, fault } => match stored_values(tensors, name, shape.dims()) {
+                Ok(data) => data,
+                Err(f) => {
+                    candle_core::bail!("{}", lock(fault).insert(f));
+                }
+            },
+        };
+        let var = Var::from_vec(data, shape, dev)?;
+        let tensor = var.as_tensor().clone();
+        lock(self.vars.data()).insert(name.into(), var);
+        Ok(tensor)
+    }
+
+    fn get_unchecked(&self, name: &str, _: DType, _: &Device) -> candle_core::Result<Tensor> {
+        candle_core::bail!("parameter `{name}` asked for without its shape")
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        match &self.values {
+            Values::Seeded(_) => true,
+            Values::Stored { tensors, .. } => tensors.contains_key(name),
+        }
+    }
+}
+
+/// The stored values of parameter `name`, which must have the shape `expected`.
+fn stored_values(
+    stored: &BTreeMap<String, StoredTensor>,
+    name: &str,
+    expected: &[usize],
+) -> Result<Vec<f32>, ParameterFault> {
+    let t = stored
+        .get(name)
+        .ok_or_else(|| ParameterFault::Missing(name.into()))?;
+    if t.shape != expected || t.data.len() != expected.iter().product::<usize>() {
+        return Err(ParameterFault::Shape {
+            name: name.into(),
+            shape: t.shape.clone(),
+            values: t.data.len(),
+            expected: expected.to_vec(),
+        });
+    }
+    if t.data.iter().any(|x| !x.is_finite()) {
+        return Err(ParameterFault::NonFinite(name.into()));
+    }
+    Ok(t.data.clone())
+}
+
+/// The guarded value; a panic elsewhere while it was held does not make it unusable.
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// One of the two networks with its parameters.
+#[derive(Clone)]
+pub struct Net {
+    /// Which network.
+    pub kind: NetKind,
+    /// Layer sizes.
+    pub config: NetConfig,
+    /// Size of the action space.
+    pub actions: usize,
+    vars: VarMap,
+    layers: Layers,
+}
+
+impl std::fmt::Debug for Net {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Net")
+            .field("kind", &self.kind)
+            .field("config", &self.config)
+            .field("actions", &self.actions)
+            .field("layers", &self.layers)
+            .finish()
+    }
+}
+
+impl Net {
+    /// The network whose layers take their parameters from `values`.
+    fn build(
+        kind: NetKind,
+        config: &NetConfig,
+        actions: usize,
+        values: Values<'_>,
+    ) -> candle_core::Result<Self> {
+        let vars = VarMap::new();
+        let backend = Parameters {
+            values,
+            vars: vars.clone(),
+        };
+        let vb = VarBuilder::from_backend(Box::new(backend), DType::F32, Device::Cpu);
+        let layers = Layers::new(kind, config, actions, &vb)?;
+        Ok(Self {
+            kind,
+            config: config.clone(),
+            actions,
+            vars,
+            layers,
+        })
+    }
+
+    /// A network with weights drawn uniformly from ±1/√fan-in (PyTorch's default), seeded; a
+    /// bias takes the fan-in of its layer's weight.
     pub fn init(
         kind: NetKind,
         config: &NetConfig,
         actions: usize,
         seed: u64,
     ) -> Result<Self, LearnError> {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut params = BTreeMap::new();
-        // A bias takes the fan-in of its layer's weight, which comes just before it.
-        let mut fan_in = 1;
-        for (name, shape) in Self::shapes(kind, config, actions) {
-            if !name.ends_with(".b") {
-                fan_in = shape[0];
-            }
-            let bound = 1.0 / (fan_in as f32).sqrt();
-            let n: usize = shape.iter().product();
-            let data: Vec<f32> = (0..n).map(|_| rng.gen_range(-bound..=bound)).collect();
-            let t = Tensor::from_vec(data, shape.as_slice(), &Device::Cpu)?;
-            params.insert(name, Var::from_tensor(&t)?);
+        let rng = Mutex::new(ChaCha8Rng::seed_from_u64(seed));
+        Ok(Self::build(kind, config, actions, Values::Seeded(&rng))?)
+    }
+
+    /// A network from stored parameters; every name and shape must be the ones `config`
+    /// gives, or the fault says which is not.
+    pub fn restore(
+        kind: NetKind,
+        config: &NetConfig,
+        actions: usize,
+        stored: &BTreeMap<String, StoredTensor>,
+    ) -> Result<Self, ParameterFault> {
+        let fault = Mutex::new(None);
+        let values = Values::Stored {
+            tensors: stored,
+            fault: &fault,
+        };
+        let net = Self::build(kind, config, actions, values)
+            .map_err(|e| lock(&fault).take().unwrap_or(ParameterFault::Tensor(e)))?;
+        let expected = net.named().len();
+        if stored.len() != expected {
+            return Err(ParameterFault::Count {
+                stored: stored.len(),
+                expected,
+            });
         }
-        Ok(Self {
-            kind,
-            config: config.clone(),
-            actions,
-            params,
-        })
+        Ok(net)
     }
 
-    /// The trainable parameters.
+    /// The layers.
+    pub fn layers(&self) -> &Layers {
+        &self.layers
+    }
+
+    /// The parameters by name.
+    fn named(&self) -> BTreeMap<String, Var> {
+        lock(self.vars.data())
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect()
+    }
+
+    /// The trainable parameters, in name order.
     pub fn vars(&self) -> Vec<Var> {
-        self.params.values().cloned().collect()
-    }
-
-    fn p(&self, name: &str) -> &Tensor {
-        self.params[name].as_tensor()
+        self.named().into_values().collect()
     }
 
     /// Runs the network; with `dropout` (training) hidden units are dropped with the
@@ -266,132 +544,46 @@ impl Net {
         batch: &Batch,
         dropout: Option<&mut ChaCha8Rng>,
     ) -> Result<Outputs, LearnError> {
-        let dev = &Device::Cpu;
-        let mut h = Tensor::zeros((batch.rows, self.config.recurrent), DType::F32, dev)?;
-        let (embed, w, b) = (self.p("rnn.embed"), self.p("rnn.w"), self.p("rnn.b"));
-        for (idx, mask) in &batch.steps {
-            let x = embed.index_select(idx, 0)?;
-            let next = (x + h.matmul(w)?)?.broadcast_add(b)?.tanh()?;
-            h = (&h + (next - &h)?.broadcast_mul(mask)?)?;
-        }
+        let h = self.layers.recurrent.forward(batch)?;
         let mut x = Tensor::cat(&[&batch.goal, &h, &batch.last], 1)?;
-        let hidden = match self.kind {
-            NetKind::PolicyValue => self.config.trunk.len(),
-            NetKind::Classifier => self.config.classifier.len(),
-        };
         let mut rng = dropout;
-        for i in 0..hidden {
-            let (w, b) = (
-                self.p(&format!("hidden{i}.w")),
-                self.p(&format!("hidden{i}.b")),
-            );
-            x = x.matmul(w)?.broadcast_add(b)?.relu()?;
+        for layer in &self.layers.hidden {
+            x = layer.forward(&x)?.relu()?;
             if let Some(rng) = rng.as_deref_mut() {
                 x = drop_units(&x, self.config.dropout, rng)?;
             }
         }
-        Ok(match self.kind {
-            NetKind::PolicyValue => {
-                let logits = x
-                    .matmul(self.p("policy.w"))?
-                    .broadcast_add(self.p("policy.b"))?;
-                let masked = (logits + batch.legal.affine(1e4, -1e4)?)?;
-                let head = candle_nn::ops::log_softmax(&masked, D::Minus1)?;
-                let v = x
-                    .matmul(self.p("value.w"))?
-                    .broadcast_add(self.p("value.b"))?;
-                Outputs {
-                    head,
-                    value: Some(candle_nn::ops::sigmoid(&v)?),
-                }
-            }
-            NetKind::Classifier => Outputs {
-                head: x
-                    .matmul(self.p("logit.w"))?
-                    .broadcast_add(self.p("logit.b"))?,
-                value: None,
-            },
-        })
+        Ok(self.layers.heads.forward(&x, batch)?)
     }
 
     /// The parameters as stored in a model file.
     pub fn store(&self) -> Result<BTreeMap<String, StoredTensor>, LearnError> {
         let mut out = BTreeMap::new();
-        for (name, v) in &self.params {
+        for (name, v) in self.named() {
             let t = v.as_tensor();
-            out.insert(
-                name.clone(),
-                StoredTensor {
-                    shape: t.dims().to_vec(),
-                    data: t.flatten_all()?.to_vec1::<f32>()?,
-                },
-            );
+            let stored = StoredTensor {
+                shape: t.dims().to_vec(),
+                data: t.flatten_all()?.to_vec1::<f32>()?,
+            };
+            out.insert(name, stored);
         }
         Ok(out)
     }
 
-    /// A network from stored parameters; every name and shape must be the ones `config`
-    /// gives, or the error says which is not.
-    pub fn restore(
-        kind: NetKind,
-        config: &NetConfig,
-        actions: usize,
-        stored: &BTreeMap<String, StoredTensor>,
-    ) -> Result<Self, String> {
-        let shapes = Self::shapes(kind, config, actions);
-        if stored.len() != shapes.len() {
-            return Err(format!(
-                "{} parameters where the layer sizes give {}",
-                stored.len(),
-                shapes.len()
-            ));
-        }
-        let mut params = BTreeMap::new();
-        for (name, shape) in shapes {
-            let Some(t) = stored.get(&name) else {
-                return Err(format!("parameter `{name}` is missing"));
-            };
-            let n: usize = shape.iter().product();
-            if t.shape != shape || t.data.len() != n {
-                return Err(format!(
-                    "parameter `{name}` has shape {:?} and {} values, expected {shape:?}",
-                    t.shape,
-                    t.data.len()
-                ));
-            }
-            if t.data.iter().any(|x| !x.is_finite()) {
-                return Err(format!("parameter `{name}` holds a non-finite value"));
-            }
-            let tensor = Tensor::from_vec(t.data.clone(), shape.as_slice(), &Device::Cpu)
-                .map_err(|e| e.to_string())?;
-            params.insert(name, Var::from_tensor(&tensor).map_err(|e| e.to_string())?);
-        }
-        Ok(Self {
-            kind,
-            config: config.clone(),
-            actions,
-            params,
-        })
-    }
-
     /// Copies the values of `other` (same kind and sizes) into this network.
     pub fn copy_from(&self, other: &Net) -> Result<(), LearnError> {
-        for (name, v) in &self.params {
-            v.set(other.params[name].as_tensor())?;
+        let mine = self.named();
+        for (name, v) in other.named() {
+            mine[&name].set(v.as_tensor())?;
         }
         Ok(())
     }
 
-    /// A deep copy (its own storage).
+    /// A deep copy (its own storage): a network of the same sizes given this one's values.
     pub fn snapshot(&self) -> Result<Self, LearnError> {
-        let mut params = BTreeMap::new();
-        for (name, v) in &self.params {
-            params.insert(name.clone(), Var::from_tensor(&v.as_tensor().copy()?)?);
-        }
-        Ok(Self {
-            params,
-            ..self.clone()
-        })
+        let copy = Self::init(self.kind, &self.config, self.actions, 0)?;
+        copy.copy_from(self)?;
+        Ok(copy)
     }
 }
 

@@ -1,0 +1,158 @@
+//! Why a learning step failed: the error of the `learn` area and the typed reasons it carries.
+
+use crate::settings::Invalid;
+use std::path::{Path, PathBuf};
+
+/// Why a learning step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LearnError {
+    /// A file could not be read or written.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A dataset line that cannot be used.
+    #[error("{file}: line {line}: {reason}")]
+    Data {
+        /// The dataset file.
+        file: PathBuf,
+        /// Line number (1-based; 0 when the fault is in a task found after reading).
+        line: usize,
+        /// Why.
+        reason: DataFault,
+    },
+    /// A model file that cannot be used: corrupt, another format, or not for this task.
+    #[error("{file}: field `{field}`: {reason}")]
+    Model {
+        /// The model file.
+        file: PathBuf,
+        /// The field of the model file at fault.
+        field: &'static str,
+        /// Why.
+        reason: ModelFault,
+    },
+    /// A setting that cannot be used.
+    #[error("setting `{}`: {}", .0.field, .0.reason)]
+    Settings(#[from] Invalid),
+    /// Training was given datasets without a single task.
+    #[error("setting `data`: no tasks collected yet")]
+    NoTasks,
+    /// The base scenario of the tasks.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// A tensor operation failed (a bug, not bad input).
+    #[error("tensor operation: {0}")]
+    Tensor(#[from] candle_core::Error),
+}
+
+impl LearnError {
+    /// A failed read or write of `file`.
+    pub(crate) fn io(file: &Path, source: std::io::Error) -> Self {
+        Self::Io {
+            file: file.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Why a dataset line cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum DataFault {
+    /// The file has no header line.
+    #[error("empty file: no header")]
+    Empty,
+    /// A line that is not the JSON it should be.
+    #[error("{0}")]
+    Json(#[from] serde_json::Error),
+    /// A dataset of another format version.
+    #[error("format `{found}`, this dexplan reads `{reads}`")]
+    OtherFormat {
+        /// The file's format.
+        found: String,
+        /// The format this version reads.
+        reads: &'static str,
+    },
+    /// A collection resumed with other settings than the file's.
+    #[error("collected with other settings; pass --fresh to start over")]
+    OtherSettings,
+    /// A task whose hand, regions or goal horizon differ from the first task's.
+    #[error("task {0} has another hand, regions or goal horizon than the first task")]
+    MixedTasks(usize),
+}
+
+/// Why a model file cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelFault {
+    /// The text is not a JSON object with a format.
+    #[error("not a model file: {0}")]
+    NotAModel(serde_json::Error),
+    /// The JSON has no format field.
+    #[error("missing: not a model file")]
+    NoFormat,
+    /// A model of another format version.
+    #[error("`{found}`, this dexplan reads `{reads}`")]
+    OtherFormat {
+        /// The file's format.
+        found: String,
+        /// The format this version reads.
+        reads: &'static str,
+    },
+    /// The file has the format but not the fields it promises.
+    #[error("corrupt: {0}")]
+    Corrupt(serde_json::Error),
+    /// The goal normalisation does not have one value per goal feature.
+    #[error("needs one mean and one deviation per goal feature")]
+    Normalization,
+    /// The weights of one network do not fit its layer sizes.
+    #[error(transparent)]
+    Parameters(Box<ParameterFault>),
+    /// The model was trained for another hand, object or goal horizon than a task.
+    #[error("the model was trained for {model} {what}, task `{task}` has {task_value}")]
+    OtherTask {
+        /// The model's count.
+        model: usize,
+        /// What is counted (`fingers`, `regions`, `goal-horizon steps`).
+        what: &'static str,
+        /// The task's name.
+        task: String,
+        /// The task's count.
+        task_value: usize,
+    },
+}
+
+/// Why stored parameters do not make a network of the given layer sizes.
+#[derive(Debug, thiserror::Error)]
+pub enum ParameterFault {
+    /// A parameter the layer sizes need is not stored.
+    #[error("parameter `{0}` is missing")]
+    Missing(String),
+    /// A parameter of another shape than the layer sizes give.
+    #[error("parameter `{name}` has shape {shape:?} and {values} values, expected {expected:?}")]
+    Shape {
+        /// The parameter.
+        name: String,
+        /// Its stored shape.
+        shape: Vec<usize>,
+        /// Its number of stored values.
+        values: usize,
+        /// The shape the layer sizes give.
+        expected: Vec<usize>,
+    },
+    /// A parameter with a NaN or infinite value.
+    #[error("parameter `{0}` holds a non-finite value")]
+    NonFinite(String),
+    /// More parameters stored than the layer sizes use.
+    #[error("{stored} parameters where the layer sizes give {expected}")]
+    Count {
+        /// Parameters stored.
+        stored: usize,
+        /// Parameters the layer sizes give.
+        expected: usize,
+    },
+    /// A tensor operation failed while building the network (a bug, not bad input).
+    #[error("tensor operation: {0}")]
+    Tensor(candle_core::Error),
+}

@@ -1,0 +1,175 @@
+//! What a model file records of how it was made: the collection and training settings, a summary
+//! of the data and each network's fit.
+//!
+//! Data collection, training and model files all read these, so they sit below all three.
+
+use super::net::NetConfig;
+use super::tasks::{COLLECT_SCENARIO, TEST_SEED_BASE};
+use crate::settings::{Invalid, at_least_one, non_negative, positive, require};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// What a collection does; stored in the dataset's first line (a resumed collection must match).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollectSettings {
+    /// The base scenario (only its motion is replaced).
+    pub scenario: PathBuf,
+    /// Number of tasks; task i uses the motion seed `seed + i`.
+    pub tasks: usize,
+    /// SC segments per task (2 gives the paper's T = 96).
+    pub segments: usize,
+    /// Evaluations per search (SPEC: 200).
+    pub budget: usize,
+    /// First motion seed; also the search seed of task i is `seed + i`.
+    pub seed: u64,
+    /// Temperature τ of the softmax(U/τ) selection (the authors' 0.1).
+    pub temperature: f64,
+    /// The model guiding the searches (a later self-play round); none: the untrained guide.
+    #[serde(default)]
+    pub model: Option<PathBuf>,
+}
+
+impl Default for CollectSettings {
+    fn default() -> Self {
+        Self {
+            scenario: PathBuf::from(COLLECT_SCENARIO),
+            tasks: 300,
+            segments: 2,
+            budget: 200,
+            seed: 0,
+            temperature: 0.1,
+            model: None,
+        }
+    }
+}
+
+impl CollectSettings {
+    /// Checks every value; on failure the field and why.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        at_least_one("tasks", self.tasks)?;
+        at_least_one("segments", self.segments)?;
+        at_least_one("budget", self.budget)?;
+        positive("temperature", self.temperature)?;
+        if self.seed.saturating_add(self.tasks as u64) > TEST_SEED_BASE {
+            return Err(Invalid::new(
+                "seed",
+                format!("seeds from {TEST_SEED_BASE} on are kept for test tasks"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Training settings (stored in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainSettings {
+    /// Seed of the initial weights, the split, the shuffling and dropout (default 0).
+    pub seed: u64,
+    /// Most epochs per network (default 300, SPEC §5).
+    pub epochs: usize,
+    /// Mini-batch size (default 128).
+    pub batch: usize,
+    /// Adam step size (default 1e-3).
+    pub learning_rate: f64,
+    /// Fraction of the tasks held out for validation (default 0.1).
+    pub validation: f64,
+    /// Stop after this many epochs without a better validation loss (default 20).
+    pub patience: usize,
+    /// Weight positive samples by the class ratio in the classifier loss (default true).
+    pub weight_positives: bool,
+    /// Precision the classifier's gate must reach on the validation samples (default 0.9): the
+    /// gate is the lowest probability threshold that reaches it (never below 0.5). A state
+    /// wrongly called positive sends the search into a subtree that the network's value keeps
+    /// alive; one wrongly called negative only falls back to the uniform guide.
+    pub gate_precision: f64,
+    /// Layer sizes.
+    pub net: NetConfig,
+}
+
+impl Default for TrainSettings {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            epochs: 300,
+            batch: 128,
+            learning_rate: 1e-3,
+            validation: 0.1,
+            patience: 20,
+            weight_positives: true,
+            gate_precision: 0.9,
+            net: NetConfig::default(),
+        }
+    }
+}
+
+impl TrainSettings {
+    /// Checks every value; on failure the field and why.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        at_least_one("epochs", self.epochs)?;
+        at_least_one("batch", self.batch)?;
+        positive("learning_rate", self.learning_rate)?;
+        require(
+            "validation",
+            self.validation,
+            (0.0..1.0).contains(&self.validation),
+            "must be in [0, 1)",
+        )?;
+        at_least_one("patience", self.patience)?;
+        require(
+            "gate_precision",
+            self.gate_precision,
+            (0.0..=1.0).contains(&self.gate_precision),
+            "must be in [0, 1]",
+        )?;
+        at_least_one("net.recurrent", self.net.recurrent)?;
+        non_negative("net.dropout", self.net.dropout)?;
+        require(
+            "net.dropout",
+            self.net.dropout,
+            self.net.dropout < 1.0,
+            "must be below 1",
+        )
+    }
+}
+
+/// Where the training data came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataSummary {
+    /// The dataset files, as given to `dexplan train`.
+    pub files: Vec<String>,
+    /// How each was collected.
+    pub settings: Vec<CollectSettings>,
+    /// Tasks in it.
+    pub tasks: usize,
+    /// Samples in it.
+    pub samples: usize,
+    /// Positive samples (a feasible completion known).
+    pub positives: usize,
+    /// Tasks held out for validation.
+    pub validation_tasks: usize,
+}
+
+/// How fitting one network went.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitReport {
+    /// Training samples.
+    pub samples: usize,
+    /// Validation samples.
+    pub validation_samples: usize,
+    /// Weight of a positive sample in the loss (classifier: the class ratio).
+    pub positive_weight: f64,
+    /// Epochs run.
+    pub epochs: usize,
+    /// The epoch whose weights were kept.
+    pub best_epoch: usize,
+    /// Its training loss.
+    pub train_loss: f64,
+    /// Its validation loss.
+    pub validation_loss: f64,
+    /// Its validation accuracy (balanced for the classifier, top-1 for the policy).
+    pub validation_accuracy: f64,
+}
