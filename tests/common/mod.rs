@@ -43,9 +43,9 @@ pub fn dexplan(args: &[&str]) -> std::process::Output {
 /// and two fingers, goal features normalised by identity statistics.
 pub fn fresh_model(regions: usize, seed: u64) -> dexplan::learn::Model {
     use dexplan::learn::features::ActionSpace;
-    use dexplan::learn::model::{DataSummary, FitReport, ModelInfo};
+    use dexplan::learn::model::ModelInfo;
     use dexplan::learn::net::{Net, NetKind, Normalization};
-    use dexplan::learn::{CollectSettings, TrainSettings};
+    use dexplan::learn::{CollectSettings, DataSummary, FitReport, TrainSettings};
     let training = TrainSettings::default();
     let actions = ActionSpace::new(2, regions).len();
     let net = |kind, s| Net::init(kind, &training.net, actions, s).unwrap();
