@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 fn dataset(samples: Vec<Sample>) -> Dataset {
     Dataset {
+        file: PathBuf::from("toy"),
         settings: CollectSettings::default(),
         tasks: vec![TaskRecord {
             index: 0,
@@ -63,12 +64,7 @@ fn the_policy_value_network_overfits_a_tiny_set() {
         .collect();
     let data = dataset(samples.clone());
     let mut last = f64::INFINITY;
-    let model = train(
-        &[(PathBuf::from("toy"), data)],
-        &settings(400, true),
-        &mut |e| last = e.train_loss,
-    )
-    .unwrap();
+    let model = train(&[data], &settings(400, true), &mut |e| last = e.train_loss).unwrap();
     // Cross-entropy of a one-hot target plus the squared value error: below 0.02 means every
     // target action gets more than 98 % of the prior.
     assert!(last < 0.02, "policy-value loss {last}");
@@ -122,12 +118,7 @@ fn imbalanced(n: usize, seed: u64) -> Vec<Sample> {
 
 /// Both networks trained on one toy dataset.
 fn fit(samples: Vec<Sample>, settings: &TrainSettings) -> dexplan::learn::Model {
-    train(
-        &[(PathBuf::from("toy"), dataset(samples))],
-        settings,
-        &mut |_| {},
-    )
-    .unwrap()
+    train(&[dataset(samples)], settings, &mut |_| {}).unwrap()
 }
 
 /// The classifier's probability that a sample is positive.

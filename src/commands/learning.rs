@@ -123,8 +123,8 @@ pub fn train(
     let datasets = c
         .data
         .iter()
-        .map(|p| Ok((p.clone(), Dataset::load(p)?)))
-        .collect::<Result<Vec<_>, CommandError>>()?;
+        .map(|p| Dataset::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
     let model = learn::train(&datasets, &c.settings, each)?;
     model.save(&c.out)?;
     Ok(TrainReport {

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::{BTreeSet, HashMap};
 use std::fs::File;
 use std::io::{BufRead, Seek, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The dataset format this version writes and reads.
@@ -90,6 +90,8 @@ struct Header {
 /// A dataset read back: its settings and the tasks in index order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dataset {
+    /// The file it was read from, as given (named in errors and in the model's record).
+    pub file: PathBuf,
     /// How it was collected.
     pub settings: CollectSettings,
     /// The tasks collected so far.
@@ -112,6 +114,7 @@ impl Dataset {
         let mut file = DataFile::read(path)?;
         file.tasks.sort_by_key(|t| t.index);
         Ok(Self {
+            file: path.to_path_buf(),
             settings: file.header.settings,
             tasks: file.tasks,
         })

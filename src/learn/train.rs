@@ -18,7 +18,6 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::HashSet;
-use std::path::PathBuf;
 
 /// One epoch of one network, as printed by `dexplan train`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -42,7 +41,7 @@ pub struct EpochLog {
 
 /// Trains both networks on the datasets (each with the file it was read from).
 pub fn train(
-    data: &[(PathBuf, Dataset)],
+    data: &[Dataset],
     settings: &TrainSettings,
     log: &mut dyn FnMut(&EpochLog),
 ) -> Result<Model, LearnError> {
@@ -96,10 +95,10 @@ struct Hand {
 
 impl Hand {
     /// The first task's, refused if another task differs.
-    fn common(data: &[(PathBuf, Dataset)]) -> Result<Self, LearnError> {
+    fn common(data: &[Dataset]) -> Result<Self, LearnError> {
         let mut tasks = data
             .iter()
-            .flat_map(|(f, d)| d.tasks.iter().map(move |t| (f, t)));
+            .flat_map(|d| d.tasks.iter().map(move |t| (&d.file, t)));
         let of = |t: &TaskRecord| Hand {
             fingers: t.fingers,
             regions: t.regions,
@@ -131,8 +130,8 @@ struct Split<'a> {
 impl<'a> Split<'a> {
     /// Holds out the settings' `validation` share of the motions (at least one left to fit),
     /// drawn with its seed.
-    fn by_motion(data: &'a [(PathBuf, Dataset)], settings: &TrainSettings) -> Self {
-        let samples = || data.iter().flat_map(|(_, d)| d.samples());
+    fn by_motion(data: &'a [Dataset], settings: &TrainSettings) -> Self {
+        let samples = || data.iter().flat_map(|d| d.samples());
         let mut order: Vec<u64> = samples().map(|s| s.motion).collect();
         order.sort_unstable();
         order.dedup();
@@ -158,12 +157,12 @@ impl<'a> Split<'a> {
 }
 
 /// The data part of the model's record.
-fn summary(data: &[(PathBuf, Dataset)], validation_tasks: usize) -> DataSummary {
-    let samples = || data.iter().flat_map(|(_, d)| d.samples());
+fn summary(data: &[Dataset], validation_tasks: usize) -> DataSummary {
+    let samples = || data.iter().flat_map(|d| d.samples());
     DataSummary {
-        files: data.iter().map(|(f, _)| f.display().to_string()).collect(),
-        settings: data.iter().map(|(_, d)| d.settings.clone()).collect(),
-        tasks: data.iter().map(|(_, d)| d.tasks.len()).sum(),
+        files: data.iter().map(|d| d.file.display().to_string()).collect(),
+        settings: data.iter().map(|d| d.settings.clone()).collect(),
+        tasks: data.iter().map(|d| d.tasks.len()).sum(),
         samples: samples().count(),
         positives: samples().filter(|s| s.sample.positive()).count(),
         validation_tasks,

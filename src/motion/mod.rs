@@ -6,4 +6,6 @@ pub mod se3;
 mod trajectory;
 
 pub use primitive::{Goal, Primitive};
-pub use trajectory::{Timing, Trajectory, Wrench, desired_wrench, min_jerk, screw_state};
+pub use trajectory::{
+    Phase, SegmentEnd, Timing, Trajectory, Wrench, desired_wrench, min_jerk, screw_state,
+};

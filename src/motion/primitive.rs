@@ -31,22 +31,6 @@ impl Primitive {
         Primitive::P,
     ];
 
-    /// The paper's Table II goal: position offset [m] and rotation vector [rad], world axes.
-    /// For P the offset is derived from the pivot (see [`Goal::resolve`]), so it is `None`.
-    pub fn table2(self) -> (Option<Vector3<f64>>, Vector3<f64>) {
-        let deg = std::f64::consts::PI / 180.0;
-        match self {
-            Primitive::S => (Some(Vector3::new(0.0, 0.10, 0.0)), Vector3::zeros()),
-            Primitive::SC => (
-                Some(Vector3::new(0.0, 0.05, 0.0)),
-                Vector3::z() * 45.0 * deg,
-            ),
-            Primitive::R => (Some(Vector3::zeros()), Vector3::z() * 90.0 * deg),
-            Primitive::L => (Some(Vector3::new(0.0, 0.0, 0.10)), Vector3::zeros()),
-            Primitive::P => (None, Vector3::y() * 45.0 * deg),
-        }
-    }
-
     /// A random goal relative to `current` from the ranges of SPEC §1: S Δy ∈ ±0.10 m;
     /// R yaw ∈ ±90°; SC Δx, Δy ∈ ±0.05 m and yaw ∈ ±45°; L Δz ∈ [0, 0.10] m;
     /// P a rotation ∈ [0, 45°] about the object's own y axis.
@@ -98,9 +82,21 @@ pub struct Goal {
 }
 
 impl Goal {
-    /// The Table II goal of a primitive.
+    /// The paper's Table II goal of a primitive: position offset [m] and rotation vector
+    /// [rad], world axes. For P the offset is derived from the pivot (see [`Goal::resolve`]),
+    /// so it is `None`.
     pub fn table2(primitive: Primitive) -> Self {
-        let (offset, rotation) = primitive.table2();
+        let deg = std::f64::consts::PI / 180.0;
+        let (offset, rotation) = match primitive {
+            Primitive::S => (Some(Vector3::new(0.0, 0.10, 0.0)), Vector3::zeros()),
+            Primitive::SC => (
+                Some(Vector3::new(0.0, 0.05, 0.0)),
+                Vector3::z() * 45.0 * deg,
+            ),
+            Primitive::R => (Some(Vector3::zeros()), Vector3::z() * 90.0 * deg),
+            Primitive::L => (Some(Vector3::new(0.0, 0.0, 0.10)), Vector3::zeros()),
+            Primitive::P => (None, Vector3::y() * 45.0 * deg),
+        };
         Self {
             primitive,
             offset,

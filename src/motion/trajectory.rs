@@ -44,26 +44,46 @@ pub struct Trajectory {
     pub timing: Timing,
     /// Desired state at step t = 0 … T − 1 (time t·Δt).
     pub steps: Vec<BodyState>,
-    /// Segment boundaries: the goal pose of each segment and the step where it is reached.
-    pub goals: Vec<(usize, Isometry3<f64>)>,
+    /// Segment boundaries: where each segment's goal is reached.
+    pub goals: Vec<SegmentEnd>,
 }
 
-/// Minimum-jerk timing s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first two derivatives in τ.
-pub fn min_jerk(tau: f64) -> (f64, f64, f64) {
+/// The end of a segment of a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentEnd {
+    /// The step at which the goal is reached.
+    pub step: usize,
+    /// The goal pose.
+    pub pose: Isometry3<f64>,
+}
+
+/// The minimum-jerk phase s(τ) and its first two derivatives in τ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    /// s(τ) = 10τ³ − 15τ⁴ + 6τ⁵.
+    pub s: f64,
+    /// ds/dτ.
+    pub ds: f64,
+    /// d²s/dτ².
+    pub dds: f64,
+}
+
+/// Minimum-jerk timing at τ (clamped to [0, 1]).
+pub fn min_jerk(tau: f64) -> Phase {
     let t = tau.clamp(0.0, 1.0);
     let (t2, t3) = (t * t, t * t * t);
-    (
-        10.0 * t3 - 15.0 * t2 * t2 + 6.0 * t3 * t2,
-        30.0 * t2 - 60.0 * t3 + 30.0 * t2 * t2,
-        60.0 * t - 180.0 * t2 + 120.0 * t3,
-    )
+    Phase {
+        s: 10.0 * t3 - 15.0 * t2 * t2 + 6.0 * t3 * t2,
+        ds: 30.0 * t2 - 60.0 * t3 + 30.0 * t2 * t2,
+        dds: 60.0 * t - 180.0 * t2 + 120.0 * t3,
+    }
 }
 
 /// The state at phase τ ∈ [0, 1] of the screw motion q(τ) = q₀·exp(s(τ)ξ), ξ = log(q₀⁻¹q₁),
 /// lasting `duration` seconds. With g = q₀·exp(sξ): ṗ = ṡ R ρ, p̈ = s̈ R ρ + ṡ² R (φ × ρ),
 /// ω = ṡ R₀ φ, α = s̈ R₀ φ (world axes).
 pub fn screw_state(q0: &Isometry3<f64>, xi: &Twist, tau: f64, duration: f64) -> BodyState {
-    let (s, ds, dds) = min_jerk(tau);
+    let Phase { s, ds, dds } = min_jerk(tau);
     let (sd, sdd) = (ds / duration, dds / (duration * duration));
     let g = q0
         * se3::exp(&Twist {
@@ -109,7 +129,10 @@ impl Trajectory {
             if let Some(last) = steps.last_mut() {
                 *last = BodyState::at_rest(q1);
             }
-            reached.push((steps.len() - 1, q1));
+            reached.push(SegmentEnd {
+                step: steps.len() - 1,
+                pose: q1,
+            });
             q0 = q1;
         }
         Self {

@@ -24,6 +24,15 @@ pub struct RegionReach {
     pub link_collision: bool,
 }
 
+/// One IK query: the tip's distance from its target, whether a link passed through the
+/// object, and the posture (the next step's warm start).
+#[derive(Debug, Clone)]
+struct ReachSample {
+    error: f64,
+    collision: bool,
+    posture: JointAngles,
+}
+
 /// For every finger and mode, the reach of every region.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Reachability {
@@ -38,14 +47,14 @@ impl Reachability {
         let steps = task.trajectory.len();
         let mut per_finger = Vec::new();
         for c in 0..task.fingers.len() {
-            // [region][step] -> (error, collision)
-            let mut table = vec![Vec::with_capacity(steps); task.regions.len()];
+            // [region][step]
+            let mut table: Vec<Vec<ReachSample>> =
+                vec![Vec::with_capacity(steps); task.regions.len()];
             for (k, row) in table.iter_mut().enumerate() {
-                let mut q: Option<JointAngles> = None;
                 for t in 0..steps {
-                    let (err, hit, sol) = reach_once(task, c, k, t, q.as_ref(), ik);
-                    q = Some(sol);
-                    row.push((err, hit));
+                    let start = row.last().map(|s: &ReachSample| &s.posture);
+                    let sample = reach_once(task, c, k, t, start, ik);
+                    row.push(sample);
                 }
             }
             let modes = (0..task.trajectory.modes())
@@ -54,8 +63,8 @@ impl Reachability {
                     (0..task.regions.len())
                         .map(|k| {
                             let cells = &table[k][range.clone()];
-                            let worst = cells.iter().map(|c| c.0).fold(0.0, f64::max);
-                            let hit = cells.iter().any(|c| c.1);
+                            let worst = cells.iter().map(|c| c.error).fold(0.0, f64::max);
+                            let hit = cells.iter().any(|c| c.collision);
                             RegionReach {
                                 region: k + 1,
                                 reachable: worst <= ik.tolerance && !hit,
@@ -87,7 +96,7 @@ fn reach_once(
     t: usize,
     start: Option<&JointAngles>,
     ik: &IkSettings,
-) -> (f64, bool, JointAngles) {
+) -> ReachSample {
     let finger = &task.fingers[c];
     let region = &task.regions[k];
     let target = task.tip_target(c, region, t);
@@ -97,5 +106,9 @@ fn reach_once(
         .link_samples(&sol.q, LINK_SAMPLES)
         .iter()
         .any(|p| task.object.contains(&(pose_inv * p), LINK_CLEARANCE));
-    (sol.error, hit, sol.q)
+    ReachSample {
+        error: sol.error,
+        collision: hit,
+        posture: sol.q,
+    }
 }

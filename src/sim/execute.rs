@@ -343,7 +343,7 @@ fn along(path: &[Point3<f64>], s: f64) -> Point3<f64> {
 /// The reference at time t of a minimum-jerk move along `path` over `start..end`.
 fn move_reference(path: &[Point3<f64>], start: f64, end: f64, t: f64) -> TipReference {
     let dur = (end - start).max(1e-9);
-    let (s, ds, _) = crate::motion::min_jerk((t - start) / dur);
+    let crate::motion::Phase { s, ds, .. } = crate::motion::min_jerk((t - start) / dur);
     let p = along(path, s);
     let ahead = along(path, (s + DIRECTION_STEP).min(1.0));
     let dir = if (ahead - p).norm() > 0.0 {

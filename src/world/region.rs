@@ -57,12 +57,15 @@ impl Face {
     }
 
     /// Outward unit normal and two unit tangents with t₁ × t₂ = n, in the object frame.
-    pub fn frame(self) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    pub fn frame(self) -> FaceFrame {
         let (axis, sign) = self.axis_sign();
-        let n = Vector3::ith(axis, sign);
+        let normal = Vector3::ith(axis, sign);
         let t1 = Vector3::ith((axis + 1) % 3, 1.0);
-        let t2 = n.cross(&t1);
-        (n, t1, t2)
+        let t2 = normal.cross(&t1);
+        FaceFrame {
+            normal,
+            tangents: [t1, t2],
+        }
     }
 
     /// Half side lengths of the whole face along its two tangents [m].
@@ -90,10 +93,32 @@ pub struct Region {
     pub half_size: [f64; 2],
 }
 
+/// A face's outward unit normal and its two unit tangents (t₁ × t₂ = n), object frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceFrame {
+    /// Outward unit normal.
+    pub normal: Vector3<f64>,
+    /// t₁ and t₂.
+    pub tangents: [Vector3<f64>; 2],
+}
+
+/// A point relative to a region: tangent coordinates about the centre [m] and distance along
+/// the outward normal [m].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RegionCoordinates {
+    /// Coordinates along the two tangents.
+    pub uv: Point2<f64>,
+    /// Distance along the normal (positive outside).
+    pub height: f64,
+}
+
 impl Region {
     /// The region centred on `face` with the given half sizes [m].
     pub fn on_face(id: usize, face: Face, object: &BoxObject, half_size: [f64; 2]) -> Self {
-        let (n, t1, t2) = face.frame();
+        let FaceFrame {
+            normal: n,
+            tangents: [t1, t2],
+        } = face.frame();
         let (axis, _) = face.axis_sign();
         let center = Point3::from(n * object.half_extents()[axis]);
         Self {
@@ -120,19 +145,19 @@ impl Region {
         self.center + self.tangents[0] * uv.x + self.tangents[1] * uv.y
     }
 
-    /// Tangent coordinates of a point and its distance along the normal [m].
-    pub fn coordinates(&self, p: &Point3<f64>) -> (Point2<f64>, f64) {
+    /// Where a point is relative to the region.
+    pub fn coordinates(&self, p: &Point3<f64>) -> RegionCoordinates {
         let d = p - self.center;
-        (
-            Point2::new(d.dot(&self.tangents[0]), d.dot(&self.tangents[1])),
-            d.dot(&self.normal),
-        )
+        RegionCoordinates {
+            uv: Point2::new(d.dot(&self.tangents[0]), d.dot(&self.tangents[1])),
+            height: d.dot(&self.normal),
+        }
     }
 
     /// Whether an object-frame point lies on the region: within `tol` of the face plane and
     /// within the rectangle enlarged by `tol` [m].
     pub fn contains(&self, p: &Point3<f64>, tol: f64) -> bool {
-        let (uv, h) = self.coordinates(p);
+        let RegionCoordinates { uv, height: h } = self.coordinates(p);
         h.abs() <= tol
             && uv.x.abs() <= self.half_size[0] + tol
             && uv.y.abs() <= self.half_size[1] + tol
