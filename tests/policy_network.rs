@@ -189,6 +189,61 @@ fn bad_model_files_are_clear_errors() {
 }
 
 #[test]
+fn impossible_counts_and_statistics_are_refused_before_anything_is_allocated() {
+    // Each of these aborted on allocation, overflowed, or was accepted before.
+    let path = temp("good2.json");
+    common::fresh_model(5, 4).save(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let huge = "9223372036854775807";
+    let std_values = format!("\"std\":[{}]", ["1.0"; 12].join(","));
+    let cases = [
+        (
+            "fingers.json",
+            "\"fingers\":2".to_string(),
+            format!("\"fingers\":{huge}"),
+            "info.fingers",
+        ),
+        (
+            "regions.json",
+            "\"regions\":5".to_string(),
+            format!("\"regions\":{huge}"),
+            "info.regions",
+        ),
+        (
+            "modes.json",
+            "\"regions\":5".to_string(),
+            "\"regions\":60".to_string(),
+            "contact modes",
+        ),
+        (
+            "recurrent.json",
+            "\"recurrent\":32".to_string(),
+            format!("\"recurrent\":{huge}"),
+            "recurrent",
+        ),
+        (
+            "std.json",
+            std_values.clone(),
+            std_values.replacen("1.0", "0.0", 1),
+            "info.normalization",
+        ),
+        (
+            "dropout.json",
+            "\"dropout\":0.1".to_string(),
+            "\"dropout\":1.5".to_string(),
+            "dropout",
+        ),
+    ];
+    for (name, from, to, says) in cases {
+        assert!(text.contains(&from), "{name}: the model file has {from}");
+        let p = temp(name);
+        std::fs::write(&p, text.replacen(&from, &to, 1)).unwrap();
+        let e = Model::load(&p).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains(says), "{name}: {e}");
+    }
+}
+
+#[test]
 fn the_search_path_agrees_with_the_tensor_path() {
     // The guide's plain-loop forward pass against candle's batched one, on random states.
     let model = common::fresh_model(5, 6);

@@ -202,3 +202,22 @@ fn a_random_composite_loads_and_is_seeded() {
         .task;
     assert_ne!(a.trajectory.final_pose(), c.trajectory.final_pose());
 }
+
+#[test]
+fn motions_too_long_to_hold_are_refused_before_they_are_built() {
+    // Ten million static steps aborted on allocation; a segment count that overflows would
+    // panic. Both are refused by length.
+    let e = refused(
+        "long",
+        &with("motion", "static_steps = 10000000"),
+        "motion.static_steps",
+    );
+    assert!(e.contains("20000"), "{e}");
+    refused(
+        "overflow",
+        &with("motion", "static_steps = 9223372036854775807"),
+        "motion.static_steps",
+    );
+    let many = "[motion]\n[motion.random]\nprimitive = \"SC\"\ncount = 100000\nseed = 1\n";
+    refused("count", many, "motion.random.count");
+}

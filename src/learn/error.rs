@@ -106,6 +106,41 @@ pub enum ModelFault {
     /// The goal normalisation does not have one value per goal feature.
     #[error("needs one mean and one deviation per goal feature")]
     Normalization,
+    /// A mean that is not finite, or a deviation that is not a finite number of at least 1e-6.
+    #[error("feature {feature}: mean {mean}, deviation {std} (finite, deviation at least 1e-6)")]
+    NormalizationValue {
+        /// The goal feature.
+        feature: usize,
+        /// Its mean.
+        mean: f64,
+        /// Its deviation.
+        std: f64,
+    },
+    /// A count or size outside what a model can have.
+    #[error("{value} is outside {min}..={max}")]
+    OutOfRange {
+        /// The value in the file.
+        value: u64,
+        /// The smallest allowed.
+        min: u64,
+        /// The largest allowed.
+        max: u64,
+    },
+    /// More contact modes than a sample can name (its mode indices are one byte).
+    #[error("{fingers} fingers on {regions} regions make {modes} contact modes, at most {max} fit")]
+    TooManyModes {
+        /// Fingers.
+        fingers: usize,
+        /// Regions.
+        regions: usize,
+        /// Their modes (saturating).
+        modes: u64,
+        /// The most a model may have.
+        max: u64,
+    },
+    /// A probability outside [0, 1] (or [0, 1) for dropout), or not a number.
+    #[error("{0} is not a probability")]
+    NotAProbability(f64),
     /// The weights of one network do not fit its layer sizes.
     #[error(transparent)]
     Parameters(Box<ParameterFault>),

@@ -94,10 +94,7 @@ impl Model {
         let file: ModelFile =
             serde_json::from_str(&text).map_err(|e| bad("(file)", ModelFault::Corrupt(e)))?;
         let info = file.info;
-        let norm = &info.normalization;
-        if norm.mean.len() != GOAL_FEATURES || norm.std.len() != GOAL_FEATURES {
-            return Err(bad("info.normalization", ModelFault::Normalization));
-        }
+        check_info(&info).map_err(|(field, reason)| bad(field, reason))?;
         let actions = ActionSpace::new(info.fingers, info.regions).len();
         let net = |kind, stored: &BTreeMap<String, StoredTensor>, field| {
             Net::restore(kind, &info.training.net, actions, stored)
@@ -167,6 +164,104 @@ impl Model {
             prior,
             value,
         })
+    }
+}
+
+/// Most fingers a model may be for.
+const MAX_FINGERS: u64 = 8;
+/// Most regions a model may be for.
+const MAX_REGIONS: u64 = 64;
+/// Most contact modes (samples store a mode index in one byte).
+const MAX_MODES: u64 = 256;
+/// Widest layer a model file may ask for.
+const MAX_WIDTH: u64 = 4096;
+/// Most hidden layers per network.
+const MAX_LAYERS: u64 = 16;
+
+/// The counts, sizes and statistics of a model file's record, checked before anything is
+/// allocated from them; on failure the field and why.
+fn check_info(info: &ModelInfo) -> Result<(), (&'static str, ModelFault)> {
+    let range = |field, value: usize, min, max| {
+        let value = value as u64;
+        match (min..=max).contains(&value) {
+            true => Ok(()),
+            false => Err((field, ModelFault::OutOfRange { value, min, max })),
+        }
+    };
+    range("info.fingers", info.fingers, 1, MAX_FINGERS)?;
+    range("info.regions", info.regions, 1, MAX_REGIONS)?;
+    let modes = mode_count(info.fingers as u64, info.regions as u64);
+    if modes > MAX_MODES {
+        let fault = ModelFault::TooManyModes {
+            fingers: info.fingers,
+            regions: info.regions,
+            modes,
+            max: MAX_MODES,
+        };
+        return Err(("info.regions", fault));
+    }
+    let net = &info.training.net;
+    range("info.training.net.recurrent", net.recurrent, 1, MAX_WIDTH)?;
+    for (field, layers) in [
+        ("info.training.net.trunk", &net.trunk),
+        ("info.training.net.classifier", &net.classifier),
+    ] {
+        range(field, layers.len(), 1, MAX_LAYERS)?;
+        for &width in layers {
+            range(field, width, 1, MAX_WIDTH)?;
+        }
+    }
+    if !(0.0..1.0).contains(&net.dropout) {
+        return Err((
+            "info.training.net.dropout",
+            ModelFault::NotAProbability(net.dropout),
+        ));
+    }
+    if !(0.0..=1.0).contains(&info.gate) {
+        return Err(("info.gate", ModelFault::NotAProbability(info.gate)));
+    }
+    check_normalization(&info.normalization).map_err(|fault| ("info.normalization", fault))
+}
+
+/// One finite mean and one finite deviation of at least 1e-6 per goal feature.
+fn check_normalization(norm: &Normalization) -> Result<(), ModelFault> {
+    if norm.mean.len() != GOAL_FEATURES || norm.std.len() != GOAL_FEATURES {
+        return Err(ModelFault::Normalization);
+    }
+    for (feature, (&mean, &std)) in norm.mean.iter().zip(&norm.std).enumerate() {
+        if !mean.is_finite() || !std.is_finite() || std < 1e-6 {
+            return Err(ModelFault::NormalizationValue { feature, mean, std });
+        }
+    }
+    Ok(())
+}
+
+/// The number of modes of `fingers` fingers on `regions` regions (each finger free or on a
+/// region no other finger holds): Σₖ C(F, k)·R!/(R − k)!, saturating.
+fn mode_count(fingers: u64, regions: u64) -> u64 {
+    let mut total: u64 = 0;
+    let (mut choose, mut arrange) = (1u64, 1u64);
+    for k in 0..=fingers.min(regions) {
+        total = total.saturating_add(choose.saturating_mul(arrange));
+        choose = choose.saturating_mul(fingers - k) / (k + 1);
+        arrange = arrange.saturating_mul(regions - k);
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_mode_count_is_the_number_of_enumerated_modes() {
+        for fingers in 1..=3 {
+            for regions in 1..=6 {
+                let listed = crate::plan::modes::all_modes(fingers, regions).len() as u64;
+                assert_eq!(mode_count(fingers as u64, regions as u64), listed);
+            }
+        }
+        assert!(mode_count(8, 64) > MAX_MODES);
     }
 }
 

@@ -183,6 +183,10 @@ pub struct MotionSpec {
     pub random: Option<RandomMotionSpec>,
 }
 
+/// The longest motion a scenario may ask for, in steps (the paper's longest is 192; Table I here
+/// goes to 384): every step of the planner and of the plan file is held in memory.
+pub const MAX_STEPS: usize = 20_000;
+
 fn default_dt() -> f64 {
     Timing::default().dt
 }
@@ -486,6 +490,7 @@ impl MotionSpec {
         object: &BoxObject,
     ) -> Result<(Trajectory, Vec<Goal>), ScenarioError> {
         let timing = self.timing(f)?;
+        self.check_length(f, &timing)?;
         let goals = match (&self.random, self.segment.is_empty()) {
             (Some(_), false) => {
                 return Err(ScenarioError::invalid(
@@ -527,6 +532,16 @@ impl MotionSpec {
                 "must be at least 1",
             ));
         }
+        if self.static_steps.saturating_add(self.moving_steps) > MAX_STEPS {
+            return Err(ScenarioError::invalid(
+                f,
+                "motion.static_steps",
+                format!(
+                    "a segment of {} + {} steps is longer than the {MAX_STEPS} steps planned at most",
+                    self.static_steps, self.moving_steps
+                ),
+            ));
+        }
         let timing = Timing {
             dt: self.dt_s,
             mode_steps: self.mode_steps,
@@ -544,6 +559,30 @@ impl MotionSpec {
             ));
         }
         Ok(timing)
+    }
+
+    /// The motion fits in [`MAX_STEPS`] steps (checked before any step is built).
+    fn check_length(&self, f: &Path, timing: &Timing) -> Result<(), ScenarioError> {
+        let segments = match &self.random {
+            Some(r) => r.count,
+            None => self.segment.len(),
+        };
+        let steps = segments.saturating_mul(timing.segment_steps());
+        if steps > MAX_STEPS {
+            let field = match self.random {
+                Some(_) => "motion.random.count",
+                None => "motion.static_steps",
+            };
+            return Err(ScenarioError::invalid(
+                f,
+                field,
+                format!(
+                    "{segments} segments of {} steps make {steps} steps, at most {MAX_STEPS} are planned",
+                    timing.segment_steps()
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The goals of the explicit segments (Table II unless overridden).

@@ -245,6 +245,9 @@ fn parse_link(
         let (ixx, ixy, ixz) = (get("ixx")?, get("ixy")?, get("ixz")?);
         let (iyy, iyz, izz) = (get("iyy")?, get("iyz")?, get("izz")?);
         link.inertia = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
+        if link.inertia.symmetric_eigenvalues().min() <= 0.0 {
+            return Err(invalid(&what, "inertia must be positive definite".into()));
+        }
     }
     for col in node.children().filter(|n| n.has_tag_name("collision")) {
         let origin = origin_of(col, &what, invalid)?;
@@ -253,11 +256,11 @@ fn parse_link(
             .ok_or_else(|| invalid(&what, "<collision> without <geometry>".into()))?;
         let geometry = match geom.tag_name().name() {
             "sphere" => Geometry::Sphere {
-                radius: number(geom, "radius", &what, invalid)?,
+                radius: positive_number(geom, "radius", &what, invalid)?,
             },
             "cylinder" => Geometry::Cylinder {
-                radius: number(geom, "radius", &what, invalid)?,
-                length: number(geom, "length", &what, invalid)?,
+                radius: positive_number(geom, "radius", &what, invalid)?,
+                length: positive_number(geom, "length", &what, invalid)?,
             },
             other => {
                 return Err(invalid(
@@ -322,6 +325,12 @@ fn parse_joint(
                 ));
             }
             let effort = number(limit, "effort", &what, invalid)?;
+            if effort < 0.0 {
+                return Err(invalid(
+                    &what,
+                    format!("effort {effort} must not be negative"),
+                ));
+            }
             (axis.normalize(), (lower, upper), effort)
         }
     };
@@ -359,6 +368,24 @@ fn number(
         .map_err(|_| invalid(what, format!("`{attr}` = {text:?} is not a number")))?;
     if !v.is_finite() {
         return Err(invalid(what, format!("`{attr}` = {text:?} is not finite")));
+    }
+    Ok(v)
+}
+
+/// A finite number above zero (a size).
+fn positive_number(
+    node: roxmltree::Node,
+    attr: &str,
+    what: &str,
+    invalid: &dyn Fn(&str, String) -> ModelError,
+) -> Result<f64, ModelError> {
+    let v = number(node, attr, what, invalid)?;
+    if v <= 0.0 {
+        let tag = node.tag_name().name();
+        return Err(invalid(
+            what,
+            format!("<{tag}> `{attr}` = {v} must be positive"),
+        ));
     }
     Ok(v)
 }
@@ -424,5 +451,30 @@ mod tests {
         let err = UrdfModel::parse(text, Path::new("x.urdf")).unwrap_err();
         assert!(err.to_string().contains("joint j"), "{err}");
         assert!(err.to_string().contains("limit"), "{err}");
+    }
+
+    /// The built-in finger with one piece of its text replaced.
+    fn builtin_with(from: &str, to: &str) -> Result<UrdfModel, ModelError> {
+        let text = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/finger.urdf"),
+        )
+        .unwrap();
+        assert!(text.contains(from), "the built-in model has {from:?}");
+        UrdfModel::parse(&text.replacen(from, to, 1), Path::new("x.urdf"))
+    }
+
+    #[test]
+    fn unphysical_sizes_inertias_and_efforts_are_refused() {
+        // Each was accepted before, and a negative cylinder panicked inside parry3d.
+        let cases = [
+            ("radius=\"", "radius=\"-", "must be positive"),
+            ("length=\"", "length=\"-", "must be positive"),
+            ("ixx=\"", "ixx=\"-", "positive definite"),
+            ("effort=\"", "effort=\"-", "must not be negative"),
+        ];
+        for (from, to, says) in cases {
+            let err = builtin_with(from, to).expect_err(to).to_string();
+            assert!(err.contains(says) && err.contains("x.urdf"), "{to}: {err}");
+        }
     }
 }
