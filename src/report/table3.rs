@@ -56,7 +56,7 @@ pub fn markdown(runs: &[Run], seeds: u64, command: &str) -> String {
 }
 
 /// The distinct names in the order they first appear.
-pub(crate) fn first_seen<'a>(names: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
+fn first_seen<'a>(names: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
     let mut out: Vec<&str> = Vec::new();
     for n in names {
         if !out.contains(&n) {
