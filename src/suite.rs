@@ -26,6 +26,16 @@ pub enum RunError {
     /// The recording failed.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// A results file with a line that is not a result.
+    #[error("{file}: line {line}: not a result ({reason}); move the file away or pass --fresh")]
+    Results {
+        /// The results file.
+        file: PathBuf,
+        /// The line (1-based).
+        line: usize,
+        /// What the JSON reader said.
+        reason: String,
+    },
     /// Writing results failed.
     #[error("{file}: {source}")]
     Io {
@@ -59,16 +69,16 @@ pub struct TaskResult {
     pub sequence: Option<String>,
     /// Wall time of the search [s].
     pub plan_time_s: f64,
-    /// The plan's integrated pose error [cm, deg] (NaN when no plan).
-    pub plan_error: [f64; 2],
-    /// The simulated final pose error [cm, deg] (NaN when not executed).
-    pub sim_error: [f64; 2],
+    /// The plan's integrated pose error [cm, deg] (none without a plan).
+    pub plan_error: Option<[f64; 2]>,
+    /// The simulated final pose error [cm, deg] (none when nothing was executed).
+    pub sim_error: Option<[f64; 2]>,
     /// The object ended 2 cm below its goal height.
     pub dropped: bool,
     /// The object ended 30° off its goal orientation.
     pub knocked_over: bool,
-    /// RMS fingertip tracking error [m].
-    pub tracking_rms_m: f64,
+    /// RMS fingertip tracking error [m] (none when nothing was executed).
+    pub tracking_rms_m: Option<f64>,
     /// Wall time of the kept execution [s].
     pub sim_time_s: f64,
     /// Simulated time per wall time.
@@ -215,9 +225,8 @@ fn record_kept(
 }
 
 impl TaskResult {
-    /// The result line of a run (NaN errors where there is no plan or execution).
+    /// The result line of a run.
     fn of(r: &RunRecord) -> Self {
-        let nan = [f64::NAN; 2];
         let execution = r.execution;
         Self {
             task: r.scenario.task().name.clone(),
@@ -232,11 +241,11 @@ impl TaskResult {
             plan_time_s: r.outcome.times.total,
             plan_error: r
                 .plan
-                .map_or(nan, |p| [p.evaluation.error_cm, p.evaluation.error_deg]),
-            sim_error: execution.map_or(nan, |e| [e.error_cm, e.error_deg]),
+                .map(|p| [p.evaluation.error_cm, p.evaluation.error_deg]),
+            sim_error: execution.map(|e| [e.error_cm, e.error_deg]),
             dropped: execution.is_some_and(|e| e.dropped),
             knocked_over: execution.is_some_and(|e| e.knocked_over),
-            tracking_rms_m: execution.map_or(f64::NAN, |e| e.tracking_rms_m),
+            tracking_rms_m: execution.map(|e| e.tracking_rms_m),
             sim_time_s: execution.map_or(0.0, |e| e.wall_time_s),
             realtime_factor: execution.map_or(0.0, |e| e.realtime_factor),
             recording: r.recording.clone(),
@@ -267,15 +276,39 @@ pub fn execute_plan(
     Ok(execute(&inputs, sim.as_mut(), observer))
 }
 
-/// Results already in a results file (for resuming); unreadable lines are skipped.
-pub fn read_results(path: &Path) -> Vec<TaskResult> {
-    std::fs::read_to_string(path)
-        .map(|t| {
-            t.lines()
-                .filter_map(|l| serde_json::from_str(l).ok())
-                .collect()
+/// Results already in a results file, for resuming (none when there is no file). A last line
+/// without its newline (a run killed while writing it) is cut off the file, so the next result
+/// starts a line of its own, and its task runs again; any other line that is not a result is
+/// an error naming the line.
+pub fn read_results(path: &Path) -> Result<Vec<TaskResult>, RunError> {
+    let io = |source| RunError::Io {
+        file: path.to_path_buf(),
+        source,
+    };
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io(e)),
+    };
+    let complete = text.rfind('\n').map_or(0, |i| i + 1);
+    if complete < text.len() {
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(io)?;
+        file.set_len(complete as u64).map_err(io)?;
+    }
+    text[..complete]
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            serde_json::from_str(line).map_err(|e| RunError::Results {
+                file: path.to_path_buf(),
+                line: i + 1,
+                reason: e.to_string(),
+            })
         })
-        .unwrap_or_default()
+        .collect()
 }
 
 /// Appends one result as a JSON line and flushes it to disk.
@@ -332,7 +365,7 @@ pub fn run_suite(
         source,
     })?;
     let results_file = options.out.join("results.jsonl");
-    let earlier = read_results(&results_file);
+    let earlier = read_results(&results_file)?;
     let mut done: Vec<Option<TaskResult>> = scenarios
         .iter()
         .map(|s| {

@@ -136,3 +136,57 @@ fn table3_writes_a_row_per_task_and_setting() {
     let runs = std::fs::read_to_string(&files.runs).unwrap();
     assert_eq!(runs.lines().count(), 2);
 }
+
+#[test]
+fn a_suite_resumes_exactly_after_a_task_without_a_plan_and_a_torn_line() {
+    // A task with no plan stored NaN errors as `null`, which did not read back: it was run
+    // and appended again on every resume. A torn last line swallowed the next result.
+    let dir = temp_dir("resume");
+    let unreachable = dir.join("unreachable.toml");
+    std::fs::write(
+        &unreachable,
+        "[[fingers.base]]\nposition_m = [-0.0506, 0.0, 1.3]\n\
+         [[fingers.base]]\nposition_m = [0.0506, 0.0, 1.3]\nyaw_deg = 180.0\n\
+         [motion]\n[[motion.segment]]\nprimitive = \"L\"\n",
+    )
+    .unwrap();
+    let suite_path = dir.join("suite.toml");
+    let s = common::repo("scenarios/primitives/S.toml");
+    std::fs::write(
+        &suite_path,
+        format!("scenarios = [{:?}, {:?}]\n", unreachable, s),
+    )
+    .unwrap();
+    let command = SuiteCommand {
+        suite: suite_path,
+        threads: 1,
+        out: dir.join("out"),
+        backend: Backend::Rapier,
+        record: false,
+        fresh: false,
+        bless: None,
+        model: None,
+        command_line: "test".into(),
+    };
+    let first = suite(&command, &mut |_| {}).unwrap();
+    assert_eq!(first.results[0].plan_error, None);
+    assert_eq!(first.results[0].sim_error, None);
+    let results = dir.join("out/results.jsonl");
+    let mut text = std::fs::read_to_string(&results).unwrap();
+    assert_eq!(text.lines().count(), 2);
+    text.push_str("{\"task\":\"S\",\"scen");
+    std::fs::write(&results, &text).unwrap();
+    for _ in 0..2 {
+        let mut events = Vec::new();
+        let again = suite(&command, &mut |e| events.push(format!("{e:?}"))).unwrap();
+        assert_eq!(events.len(), 2);
+        assert!(
+            events.iter().all(|e| e.starts_with("Resumed")),
+            "{events:?}"
+        );
+        assert_eq!(again.results, first.results);
+        let lines = std::fs::read_to_string(&results).unwrap();
+        assert_eq!(lines.lines().count(), 2, "{lines}");
+        assert!(lines.ends_with('\n'));
+    }
+}

@@ -19,10 +19,8 @@ fn primitive_suite_pose_errors_stay_within_the_baseline() {
     for path in &suite.scenarios {
         let scenario = Scenario::load(path).unwrap();
         let out = run_scenario(&scenario, path, &Uniform, Backend::Rapier, None).unwrap();
-        println!(
-            "{}: simulated {:.2} cm, {:.2} deg",
-            out.result.task, out.result.sim_error[0], out.result.sim_error[1]
-        );
+        let [cm, deg] = out.result.sim_error.expect("every primitive is executed");
+        println!("{}: simulated {cm:.2} cm, {deg:.2} deg", out.result.task);
         results.push(out.result);
     }
     let bad = baseline.regressions(&results);

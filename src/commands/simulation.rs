@@ -48,18 +48,16 @@ impl fmt::Display for TaskResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{}: {:?} after {} evaluations ({:.2} s), {} plan(s) executed, kept {}: plan error {:.2} cm, {:.2} deg; simulated ({:?}) {:.2} cm, {:.2} deg{}{}{}",
+            "{}: {:?} after {} evaluations ({:.2} s), {} plan(s) executed, kept {}: plan error {}; simulated ({:?}) {}{}{}{}",
             self.task,
             self.status,
             self.evaluations,
             self.plan_time_s,
             self.plans_executed,
             self.sequence.as_deref().unwrap_or("none"),
-            self.plan_error[0],
-            self.plan_error[1],
+            in_units(self.plan_error),
             self.backend,
-            self.sim_error[0],
-            self.sim_error[1],
+            in_units(self.sim_error),
             if self.dropped { ", dropped" } else { "" },
             if self.knocked_over {
                 ", knocked over"
@@ -71,6 +69,14 @@ impl fmt::Display for TaskResult {
     }
 }
 
+/// An error pair as `X cm, Y deg`, or `none`.
+fn in_units(e: Option<[f64; 2]>) -> String {
+    e.map_or_else(
+        || "none".to_string(),
+        |[cm, deg]| format!("{cm:.2} cm, {deg:.2} deg"),
+    )
+}
+
 impl fmt::Display for RunOutput {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let r = &self.result;
@@ -80,7 +86,7 @@ impl fmt::Display for RunOutput {
             "  execution {:.2} s wall, {:.0}x real time, tracking RMS {:.1} mm",
             r.sim_time_s,
             r.realtime_factor,
-            r.tracking_rms_m * 1e3
+            r.tracking_rms_m.unwrap_or(f64::NAN) * 1e3
         )?;
         match &r.recording {
             Some(p) => writeln!(f, "  recording written to {}", p.display()),

@@ -37,14 +37,16 @@ pub struct BaselineError {
 }
 
 impl Baseline {
-    /// The baseline of a run.
+    /// The baseline of a run: every task that was executed.
     pub fn from_results(results: &[TaskResult]) -> Self {
         Self {
             tasks: results
                 .iter()
-                .map(|r| BaselineEntry {
-                    task: r.task.clone(),
-                    sim_error: r.sim_error,
+                .filter_map(|r| {
+                    Some(BaselineEntry {
+                        task: r.task.clone(),
+                        sim_error: r.sim_error?,
+                    })
                 })
                 .collect(),
         }
@@ -78,8 +80,9 @@ impl Baseline {
                 let Some(b) = self.tasks.iter().find(|b| b.task == r.task) else {
                     return Some(format!("{}: no baseline", r.task));
                 };
-                let [cm, deg] = r.sim_error;
-                // NaN (no execution) is never within.
+                let Some([cm, deg]) = r.sim_error else {
+                    return Some(format!("{}: nothing was executed", r.task));
+                };
                 let within =
                     cm <= b.sim_error[0] + TOLERANCE_CM && deg <= b.sim_error[1] + TOLERANCE_DEG;
                 (!within).then(|| {

@@ -97,6 +97,11 @@ fn draw(
     Ok(file.to_path_buf())
 }
 
+/// Part `i` of an error pair; a missing one draws as no bar.
+fn part(error: Option<[f64; 2]>, i: usize) -> f64 {
+    error.map_or(0.0, |e| e[i])
+}
+
 /// Writes `pose_error.png`, `evaluations.png` and `time.png` into `dir`; returns their paths.
 pub fn suite_plots(results: &[TaskResult], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let names: Vec<String> = results.iter().map(|r| r.task.clone()).collect();
@@ -116,18 +121,22 @@ pub fn suite_plots(results: &[TaskResult], dir: &Path) -> Result<Vec<PathBuf>, P
             &[
                 panel(
                     "plan: position error [cm]",
-                    pick(&|r| r.plan_error[0]),
+                    pick(&|r| part(r.plan_error, 0)),
                     blue,
                 ),
                 panel(
                     "simulation: position error [cm]",
-                    pick(&|r| r.sim_error[0]),
+                    pick(&|r| part(r.sim_error, 0)),
                     orange,
                 ),
-                panel("plan: angle error [deg]", pick(&|r| r.plan_error[1]), blue),
+                panel(
+                    "plan: angle error [deg]",
+                    pick(&|r| part(r.plan_error, 1)),
+                    blue,
+                ),
                 panel(
                     "simulation: angle error [deg]",
-                    pick(&|r| r.sim_error[1]),
+                    pick(&|r| part(r.sim_error, 1)),
                     orange,
                 ),
             ],

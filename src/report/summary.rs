@@ -3,6 +3,11 @@
 use crate::suite::TaskResult;
 use std::fmt::Write;
 
+/// An error pair as `cm, deg`, or a dash when there is none.
+pub fn error_pair(e: Option<[f64; 2]>) -> String {
+    e.map_or_else(|| "–".to_string(), |[cm, deg]| format!("{cm:.2}, {deg:.2}"))
+}
+
 /// The summary of `results` (one row per task) with the run's total wall time.
 pub fn suite_markdown(name: &str, results: &[TaskResult], wall_s: f64, command: &str) -> String {
     let mut s = String::new();
@@ -18,19 +23,18 @@ pub fn suite_markdown(name: &str, results: &[TaskResult], wall_s: f64, command: 
     for r in results {
         let _ = writeln!(
             s,
-            "| {} | {:?} | {:?} | {} | {:.3} | {:.2}, {:.2} | {:.2}, {:.2} | {} | {} | {:.1} | {:.0} |",
+            "| {} | {:?} | {:?} | {} | {:.3} | {} | {} | {} | {} | {} | {:.0} |",
             r.task,
             r.backend,
             r.status,
             r.evaluations,
             r.plan_time_s,
-            r.plan_error[0],
-            r.plan_error[1],
-            r.sim_error[0],
-            r.sim_error[1],
+            error_pair(r.plan_error),
+            error_pair(r.sim_error),
             if r.dropped { "yes" } else { "no" },
             if r.knocked_over { "yes" } else { "no" },
-            r.tracking_rms_m * 1e3,
+            r.tracking_rms_m
+                .map_or_else(|| "–".to_string(), |m| format!("{:.1}", m * 1e3)),
             r.realtime_factor
         );
     }
