@@ -1,6 +1,8 @@
-//! One evaluation (ADMM + integration + plan) of the sliding task with a feasible sequence,
-//! at T = 48, 96 and 192 (k sliding segments back to back, the −y face pushed throughout).
-//! Run with `cargo bench --bench evaluate`.
+//! One evaluation (ADMM + integration + plan) of a feasible and of a failing sequence at
+//! T = 48, 96, 192 and 384 (k segments back to back): sliding with the −y face pushed
+//! throughout (feasible) and rotating in place with one finger on +x and the other on the top
+//! (the ADMM stalls: the torque cannot be balanced). Cost should grow linearly in T.
+//! Run with `cargo bench --profile dev --bench evaluate`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use dexplan::plan::Problem;
@@ -8,36 +10,41 @@ use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
 use dexplan::scenario::Scenario;
 
-fn sliding_task(segments: usize) -> Problem {
+/// The task of `segments` segments of `primitive`.
+fn composite(primitive: &str, segments: usize) -> Problem {
     let dir = std::env::temp_dir().join(format!("dexplan-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("S{segments}.toml"));
+    let path = dir.join(format!("{primitive}{segments}.toml"));
     let text = format!(
-        "name = \"S x{segments}\"\n[motion]\n{}",
-        "[[motion.segment]]\nprimitive = \"S\"\n".repeat(segments)
+        "name = \"{primitive} x{segments}\"\n[motion]\n{}",
+        format!("[[motion.segment]]\nprimitive = \"{primitive}\"\n").repeat(segments)
     );
     std::fs::write(&path, text).unwrap();
-    Scenario::load(&path).unwrap().problem
+    let problem = Scenario::load(&path).unwrap().problem;
+    std::fs::remove_dir_all(&dir).ok();
+    problem
 }
 
 fn bench(c: &mut Criterion) {
-    let mut group = c.benchmark_group("evaluate_sliding");
-    for segments in [1, 2, 4] {
-        let task = sliding_task(segments);
-        let seq = ContactSequence::parse(&vec!["3,0"; task.task.trajectory.modes()].join(" "), 2)
-            .expect("valid sequence");
-        let plan = score_sequence(&task, &seq).expect("fits the task");
-        assert!(
-            plan.evaluation.feasible,
-            "the benchmark sequence must be feasible"
-        );
-        group.bench_with_input(
-            BenchmarkId::new("T", task.task.trajectory.len()),
-            &(task, seq),
-            |b, (task, seq)| b.iter(|| score_sequence(task, seq).expect("fits")),
-        );
+    for (name, primitive, mode, feasible) in [
+        ("evaluate_feasible", "S", "3,0", true),
+        ("evaluate_failing", "R", "1,5", false),
+    ] {
+        let mut group = c.benchmark_group(name);
+        for segments in [1, 2, 4, 8] {
+            let problem = composite(primitive, segments);
+            let modes = vec![mode; problem.task.trajectory.modes()].join(" ");
+            let seq = ContactSequence::parse(&modes, 2).expect("valid sequence");
+            let plan = score_sequence(&problem, &seq).expect("fits the task");
+            assert_eq!(plan.evaluation.feasible, feasible, "{name} T{segments}");
+            group.bench_with_input(
+                BenchmarkId::new("T", problem.task.trajectory.len()),
+                &(problem, seq),
+                |b, (problem, seq)| b.iter(|| score_sequence(problem, seq).expect("fits")),
+            );
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, bench);

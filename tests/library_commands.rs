@@ -1,9 +1,12 @@
-//! The commands as library functions: `evaluate`, `execute`, `suite` and `table3` called from
-//! Rust with typed options, their files written and read back, and a suite resumed.
+//! The commands as library functions: `evaluate` (one sequence and a file of them), `execute`,
+//! `suite` and `table3` called from Rust with typed options, their files written and read back,
+//! and a suite resumed.
 
 mod common;
 
-use dexplan::commands::planning::{EvaluateOptions, PlanOutputs, evaluate};
+use dexplan::commands::planning::{
+    EvaluateManyOptions, EvaluateOptions, PlanOutputs, evaluate, evaluate_many,
+};
 use dexplan::commands::simulation::{ExecuteOptions, execute};
 use dexplan::commands::suite::{SuiteCommand, suite};
 use dexplan::commands::tables::{Table3Command, Table3Event, table3_command};
@@ -65,6 +68,45 @@ fn an_evaluated_plan_file_reads_back_and_executes() {
     let e = &run.execution;
     assert!((e.error_cm - e.final_error.cm()).abs() < 1e-12);
     assert!(run.to_string().contains("executed on"), "{run}");
+}
+
+#[test]
+fn a_file_of_sequences_is_scored_in_order_and_a_bad_line_is_named() {
+    let dir = temp_dir("many");
+    let scenario = common::repo("scenarios/primitives/R.toml");
+    let texts = ["1,4 1,0 1,5 1,5 1,5 1,5", "3,4 3,0 3,5 3,5 3,5 3,5"];
+    let file = dir.join("sequences.txt");
+    std::fs::write(
+        &file,
+        format!("# R\n{}\n\n{}  # the plan\n", texts[0], texts[1]),
+    )
+    .unwrap();
+    let options = EvaluateManyOptions {
+        scenario: scenario.clone(),
+        sequences: file.clone(),
+    };
+    let mut seen = 0;
+    let results = evaluate_many(&options, &mut |_| seen += 1).unwrap();
+    assert_eq!((results.len(), seen), (2, 2));
+    // Each as `evaluate` scores it alone (a second path: its own process state).
+    for (text, r) in texts.iter().zip(&results) {
+        let alone = evaluate(&EvaluateOptions {
+            scenario: scenario.clone(),
+            sequence: text.to_string(),
+            outputs: PlanOutputs::default(),
+        })
+        .unwrap();
+        assert_eq!(r.sequence.to_text(), *text);
+        assert_eq!(r.reward, alone.plan.evaluation.reward);
+        assert_eq!(r.admm_status, alone.plan.evaluation.admm_status);
+        assert_eq!(r.admm_iterations, alone.plan.evaluation.admm_iterations);
+    }
+    std::fs::write(&file, format!("{}\n1,4 1,0\n", texts[0])).unwrap();
+    let err = evaluate_many(&options, &mut |_| panic!("nothing scored")).unwrap_err();
+    let message = err.to_string();
+    assert!(message.contains("sequences.txt:2:"), "{message}");
+    assert!(message.contains("2 modes"), "{message}");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -5,7 +5,7 @@
 mod common;
 
 use dexplan::plan::Problem;
-use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchStatus, plan, puct_best};
+use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchOutcome, SearchStatus, plan, puct_best};
 use dexplan::plan::modes::{Mode, ModeRules};
 use dexplan::plan::policy::{Guidance, PolicyInput, PolicyValue, Uniform};
 use dexplan::scenario::Scenario;
@@ -138,7 +138,20 @@ fn the_same_seed_gives_the_same_search() {
         };
         let a = plan(&task, &Uniform, &s);
         let b = plan(&task, &Uniform, &s);
-        assert_eq!(a.evaluated, b.evaluated, "threads = {threads}");
+        // Everything but the wall times.
+        let verdicts = |o: &SearchOutcome| -> Vec<_> {
+            (o.evaluated.iter())
+                .map(|e| {
+                    (
+                        e.sequence.clone(),
+                        e.reward,
+                        e.admm_status,
+                        e.admm_iterations,
+                    )
+                })
+                .collect()
+        };
+        assert_eq!(verdicts(&a), verdicts(&b), "threads = {threads}");
         assert_eq!(a.status, SearchStatus::Found);
         assert_eq!(
             a.plan.unwrap().sequence,

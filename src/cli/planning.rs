@@ -2,7 +2,8 @@
 
 use dexplan::commands::SearchOptions;
 use dexplan::commands::planning::{
-    EvaluateOptions, PlanOptions, PlanOutputs, evaluate, inspect, plan_scenario,
+    EvaluateManyOptions, EvaluateOptions, PlanOptions, PlanOutputs, evaluate, evaluate_many,
+    inspect, plan_scenario,
 };
 use dexplan::plan::mcts::SearchStatus;
 use std::path::PathBuf;
@@ -89,17 +90,25 @@ pub struct EvaluateArgs {
     /// Scenario file.
     scenario: PathBuf,
     /// One `a,b` pair of region numbers per mode (0 = free), e.g. "0,0 3,0 3,0 3,0 3,0 3,0".
-    #[arg(long)]
-    sequence: String,
+    #[arg(long, required_unless_present = "sequences")]
+    sequence: Option<String>,
+    /// Score every sequence of this file (one per line, `#` comments) in order, in one process
+    /// as a search would, and print one line per sequence (with --json one JSON object per
+    /// line: sequence, reward, feasible, ADMM status and iterations, time).
+    #[arg(long, conflicts_with_all = ["sequence", "out", "record"])]
+    sequences: Option<PathBuf>,
     #[command(flatten)]
     output: PlanOutputArgs,
 }
 
 impl EvaluateArgs {
     pub fn run(self) -> anyhow::Result<ExitCode> {
+        let Some(sequence) = self.sequence else {
+            return self.run_many();
+        };
         let report = evaluate(&EvaluateOptions {
             scenario: self.scenario,
-            sequence: self.sequence,
+            sequence,
             outputs: self.output.outputs(),
         })?;
         if self.output.json {
@@ -108,6 +117,39 @@ impl EvaluateArgs {
             print!("{report}");
         }
         Ok(ExitCode::SUCCESS)
+    }
+}
+
+impl EvaluateArgs {
+    /// `evaluate --sequences FILE`.
+    fn run_many(self) -> anyhow::Result<ExitCode> {
+        let options = EvaluateManyOptions {
+            scenario: self.scenario,
+            sequences: self
+                .sequences
+                .expect("clap requires --sequence or --sequences"),
+        };
+        let json = self.output.json;
+        let mut failed = None;
+        evaluate_many(&options, &mut |e| {
+            let line = match json {
+                true => serde_json::to_string(e).map_err(anyhow::Error::from),
+                false => Ok(format!(
+                    "{} | {} | ADMM {:?} after {} iterations | reward {:.4} | {:.1} ms",
+                    e.sequence.to_text(),
+                    if e.feasible { "feasible" } else { "infeasible" },
+                    e.admm_status,
+                    e.admm_iterations,
+                    e.reward,
+                    e.time_s * 1e3
+                )),
+            };
+            match line {
+                Ok(l) => println!("{l}"),
+                Err(err) => failed = Some(err),
+            }
+        })?;
+        failed.map_or(Ok(ExitCode::SUCCESS), Err)
     }
 }
 

@@ -46,12 +46,30 @@ pub enum CommandError {
         why: PlanMismatch,
     },
     /// A contact sequence that does not fit the task.
-    #[error("--sequence {text:?}: {source}")]
+    #[error("--sequence {text:?}: {why}")]
     Sequence {
         /// The sequence as given.
         text: String,
         /// Why it does not fit.
-        source: SequenceError,
+        why: SequenceError,
+    },
+    /// A line of a sequences file that does not fit the task.
+    #[error("{}:{line}: {why}", path.display())]
+    SequenceLine {
+        /// The sequences file.
+        path: PathBuf,
+        /// Its line (1-based).
+        line: usize,
+        /// Why it does not fit.
+        why: SequenceError,
+    },
+    /// An input file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
     },
     /// A command-line value that cannot be used.
     #[error("--{0}")]

@@ -3,7 +3,7 @@
 
 use super::{CommandError, SearchOptions, guide, record_plan, scenario_paths, write_plan};
 use crate::inspect::InspectReport;
-use crate::plan::mcts::{SearchOutcome, plan};
+use crate::plan::mcts::{EvaluatedSequence, SearchOutcome, plan};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::score::score_sequence;
 use crate::plan::sequence::ContactSequence;
@@ -56,21 +56,68 @@ pub fn evaluate(o: &EvaluateOptions) -> Result<EvaluateReport, CommandError> {
     let task = scenario.task();
     let seq = ContactSequence::parse(&o.sequence, task.fingers.len())
         .and_then(|s| s.check(task).map(|()| s))
-        .map_err(|source| CommandError::Sequence {
+        .map_err(|why| CommandError::Sequence {
             text: o.sequence.clone(),
-            source,
+            why,
         })?;
-    let plan =
-        score_sequence(&scenario.problem, &seq).map_err(|source| CommandError::Sequence {
-            text: o.sequence.clone(),
-            source,
-        })?;
+    let plan = score_sequence(&scenario.problem, &seq).map_err(|why| CommandError::Sequence {
+        text: o.sequence.clone(),
+        why,
+    })?;
     let written = write_outputs(&o.outputs, &scenario, &plan)?;
     Ok(EvaluateReport {
         task: task.name.clone(),
         plan,
         written,
     })
+}
+
+/// What `evaluate --sequences` does: score many contact sequences of one scenario in order,
+/// in one process, as a search would (the modes' force verdicts are shared).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvaluateManyOptions {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// A text file with one sequence per line (blank lines and `#` comments skipped).
+    pub sequences: PathBuf,
+}
+
+/// Scores every sequence of the file in order; `each` sees every result as it is made. A line
+/// that is not a sequence of this task is an error naming the file and line, before any is
+/// scored.
+pub fn evaluate_many(
+    o: &EvaluateManyOptions,
+    each: &mut dyn FnMut(&EvaluatedSequence),
+) -> Result<Vec<EvaluatedSequence>, CommandError> {
+    let scenario = Scenario::load(&o.scenario)?;
+    let task = scenario.task();
+    let text = std::fs::read_to_string(&o.sequences).map_err(|source| CommandError::Read {
+        path: o.sequences.clone(),
+        source,
+    })?;
+    let mut sequences = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let seq = ContactSequence::parse(line, task.fingers.len())
+            .and_then(|s| s.check(task).map(|()| s))
+            .map_err(|why| CommandError::SequenceLine {
+                path: o.sequences.clone(),
+                line: i + 1,
+                why,
+            })?;
+        sequences.push(seq);
+    }
+    let mut out = Vec::with_capacity(sequences.len());
+    for seq in &sequences {
+        let plan = score_sequence(&scenario.problem, seq).expect("checked against the task");
+        let e = EvaluatedSequence::of(seq, &plan);
+        each(&e);
+        out.push(e);
+    }
+    Ok(out)
 }
 
 /// The files a planning command wrote.

@@ -8,6 +8,7 @@
 //! sequential search.
 
 use crate::plan::Problem;
+use crate::plan::admm::AdmmStatus;
 use crate::plan::modes::{Mode, ModeRules};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, intermediate_goal};
@@ -174,6 +175,29 @@ pub struct EvaluatedSequence {
     pub sequence: ContactSequence,
     /// Its reward (0 when infeasible).
     pub reward: f64,
+    /// Whether it is feasible.
+    pub feasible: bool,
+    /// How its ADMM ended.
+    pub admm_status: AdmmStatus,
+    /// ADMM iterations run.
+    pub admm_iterations: usize,
+    /// Wall time of its evaluation (ADMM, integration, scoring) [s].
+    pub time_s: f64,
+}
+
+impl EvaluatedSequence {
+    /// The record of `sequence` evaluated into `plan`.
+    pub fn of(sequence: &ContactSequence, plan: &ContactPlan) -> Self {
+        let e = &plan.evaluation;
+        Self {
+            sequence: sequence.clone(),
+            reward: e.reward,
+            feasible: e.feasible,
+            admm_status: e.admm_status,
+            admm_iterations: e.admm_iterations,
+            time_s: e.wall_time_s,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -672,10 +696,7 @@ impl<'a> Search<'a> {
                         let plan = plans.next().expect("one plan per evaluation job");
                         let r = plan.evaluation.reward;
                         self.memo.insert(sequence.modes.clone(), r);
-                        self.evaluated.push(EvaluatedSequence {
-                            sequence: sequence.clone(),
-                            reward: r,
-                        });
+                        self.evaluated.push(EvaluatedSequence::of(sequence, &plan));
                         if plan.evaluation.feasible {
                             self.feasible += 1;
                             self.first_feasible.get_or_insert_with(|| plan.clone());

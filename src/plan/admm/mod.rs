@@ -10,12 +10,17 @@
 //!
 //! stopping when max_t ‖G_t‖ ≤ ε_τ and the locations moved less than ε_x, with ρ raised
 //! whenever the torque residual does not shrink fast enough (see [`AdmmSettings::adapt_rho`]).
+//! Failing sequences end early: a mode whose forces cannot meet the z-update's constraints
+//! ends the run before any iteration ([`ModeForces`]); optionally, a residual too far from
+//! tolerance for its pace ends it as `Stalled` ([`AdmmSettings::pace_window`]).
 
 mod csc;
+mod forces;
 mod layout;
 mod xstep;
 mod zstep;
 
+pub use forces::ModeForces;
 pub use layout::Block;
 
 use crate::plan::sequence::ContactSequence;
@@ -49,6 +54,16 @@ pub struct AdmmSettings {
     /// `Stalled` (default 25): some sequences balance only slowly, and giving them up early
     /// leaves plans off balance and far from the goal (`tests/admm_stall.rs`).
     pub stall_iterations: usize,
+    /// Iterations at the largest ρ over which the pace of the torque residual is measured, or
+    /// 0 for no pace test (the default). With a window, once the residual would not reach
+    /// `torque_tolerance` within the iterations left before `max_iterations` at the geometric
+    /// pace of the last `pace_window` iterations, the run ends as `Stalled`: a residual far
+    /// above tolerance that no longer shrinks is given up in a few iterations (the stalled
+    /// rotations of Table III after 7 instead of 28). Off by default because it is not sound:
+    /// residuals that sit at 1e-4–1e-2 N·m for ten iterations and then drop to tolerance, as
+    /// the locations settle into their final faces, are given up too, among them sequences the
+    /// Table I searches find feasible (`tests/admm_stall.rs`).
+    pub pace_window: usize,
     /// Stop at the first iterate whose torque residual is within tolerance even if the
     /// locations are still moving (default true): the search needs feasibility, not the
     /// cheapest locations, and with ρ large the locations settle slowly.
@@ -71,6 +86,11 @@ pub struct AdmmSettings {
     /// Gap and feasibility tolerance of every clarabel solve (default 1e-8, clarabel's own;
     /// tighter costs time for no change in D).
     pub solver_tolerance: f64,
+    /// Threads of the z-update (default 2, this project's machines' cores): its steps are
+    /// independent, so they are split into this many problems of at least 16 steps, solved in
+    /// parallel. 1 solves one problem; the split changes the answers only within the solver's
+    /// tolerance.
+    pub threads: usize,
     /// Weight of ‖f_e‖² for ground forces, which cost 4 leaves free; a small value makes the
     /// z-update strictly convex (default 1e-4).
     pub ground_force_weight: f64,
@@ -85,6 +105,7 @@ impl Default for AdmmSettings {
             rho_factor: 10.0,
             rho_max: 1e9,
             stall_iterations: 25,
+            pace_window: 0,
             stop_when_feasible: true,
             max_iterations: 50,
             torque_tolerance: 1e-6,
@@ -93,6 +114,7 @@ impl Default for AdmmSettings {
             min_ground_normal: 1.0,
             max_force: 10.0,
             solver_tolerance: 1e-8,
+            threads: 2,
             ground_force_weight: 1e-4,
         }
     }
@@ -128,6 +150,7 @@ impl AdmmSettings {
             tol > 0.0 && tol < 1e-2,
             "must be in (0, 0.01)",
         )?;
+        at_least_one("threads", self.threads)?;
         non_negative("ground_force_weight", self.ground_force_weight)
     }
 }
@@ -147,7 +170,8 @@ pub enum AdmmStatus {
     Infeasible,
     /// The conic solver failed or produced non-finite numbers.
     NumericalFailure,
-    /// The torque residual stopped shrinking at the largest ρ (`stall_iterations` in a row):
+    /// The torque residual stopped shrinking at the largest ρ (`stall_iterations` in a row, or
+    /// too slowly to reach the tolerance in the iterations left, see `pace_window`):
     /// no locations and forces the sequence allows balance the torque.
     Stalled,
 }
@@ -214,12 +238,15 @@ pub struct AdmmSolution {
     pub trace: Vec<IterationRecord>,
 }
 
-/// Runs the ADMM for `seq` (checked against `task` beforehand).
+/// Runs the ADMM for `seq` (checked against `task` beforehand). `modes` holds the verdicts of
+/// the force test of modes seen before (see [`ModeForces`]); it must belong to this task and
+/// these settings.
 pub fn solve(
     task: &Task,
     seq: &ContactSequence,
     settings: &AdmmSettings,
     warm: Option<&WarmStart>,
+    modes: &ModeForces,
 ) -> AdmmSolution {
     let admm = Admm {
         task,
@@ -228,7 +255,15 @@ pub fn solve(
     };
     let mut iterate = Iterate::start(&admm.layout, task.trajectory.len(), settings, warm);
     let mut trace = Vec::new();
+    if modes.known_infeasible(seq) {
+        return assemble(task, &admm.layout, iterate, AdmmStatus::Infeasible, trace);
+    }
     let status = admm.run(&mut iterate, &mut trace);
+    match (iterate.forces_found, status) {
+        (true, _) => modes.learn(task, &admm.layout, seq, settings, true),
+        (false, AdmmStatus::Infeasible) => modes.learn(task, &admm.layout, seq, settings, false),
+        (false, _) => {}
+    }
     assemble(task, &admm.layout, iterate, status, trace)
 }
 
@@ -261,6 +296,7 @@ impl Admm<'_> {
         trace: &mut Vec<IterationRecord>,
     ) -> ControlFlow<AdmmStatus> {
         it.z = self.z_update(it)?;
+        it.forces_found = true;
         let x_new = self.x_update(it)?;
         let r = Residuals::new(self.task, &self.layout, &it.x, &x_new, &it.z);
         it.x = x_new;
@@ -271,6 +307,7 @@ impl Admm<'_> {
         }
         trace.push(record);
         stopping_test(self.settings, &record)?;
+        penalty.pace_test(self.settings, &record, trace.len())?;
         penalty.adapt(self.settings, record.torque_residual, it)
     }
 
@@ -300,6 +337,8 @@ struct Iterate {
     u: Vec<Vector3<f64>>,
     /// Penalty ρ.
     rho: f64,
+    /// Whether a z-update has had a solution.
+    forces_found: bool,
 }
 
 impl Iterate {
@@ -331,6 +370,7 @@ impl Iterate {
             z: vec![0.0; layout.n],
             u,
             rho,
+            forces_found: false,
         }
     }
 }
@@ -429,12 +469,15 @@ fn stopping_test(settings: &AdmmSettings, r: &IterationRecord) -> ControlFlow<Ad
     ControlFlow::Continue(())
 }
 
-/// Penalty adaptation: what it remembers between iterations.
+/// Penalty adaptation and the pace test: what they remember between iterations.
 struct Penalty {
     /// The previous iteration's torque residual [N·m].
     previous: f64,
     /// Iterations in a row at the largest ρ without enough decrease.
     stalled: usize,
+    /// Torque residuals of the latest iterations in a row run at the largest ρ, oldest first
+    /// (at most `pace_window + 1`) [N·m].
+    at_max: Vec<f64>,
 }
 
 impl Penalty {
@@ -442,7 +485,38 @@ impl Penalty {
         Self {
             previous: f64::INFINITY,
             stalled: 0,
+            at_max: Vec::new(),
         }
+    }
+
+    /// Breaks with `Stalled` when, at the pace of the last `pace_window` iterations at the
+    /// largest ρ, the torque residual of `r` would not reach the tolerance within the
+    /// iterations left after `done`.
+    fn pace_test(
+        &mut self,
+        settings: &AdmmSettings,
+        r: &IterationRecord,
+        done: usize,
+    ) -> ControlFlow<AdmmStatus> {
+        let window = settings.pace_window;
+        if window == 0 || r.rho < settings.rho_max {
+            self.at_max.clear();
+            return ControlFlow::Continue(());
+        }
+        self.at_max.push(r.torque_residual);
+        if self.at_max.len() > window + 1 {
+            self.at_max.remove(0);
+        }
+        if self.at_max.len() <= window {
+            return ControlFlow::Continue(());
+        }
+        let pace = (r.torque_residual / self.at_max[0]).powf(1.0 / window as f64);
+        let needed = iterations_to_reach(r.torque_residual, settings.torque_tolerance, pace);
+        let left = settings.max_iterations.saturating_sub(done) as f64;
+        if needed > left {
+            return ControlFlow::Break(AdmmStatus::Stalled);
+        }
+        ControlFlow::Continue(())
     }
 
     /// Counts a stall and raises ρ (rescaling u = y/ρ) when the torque residual `worst` did
@@ -472,6 +546,20 @@ impl Penalty {
         }
         self.previous = worst;
         ControlFlow::Continue(())
+    }
+}
+
+/// Iterations a residual needs to shrink from `residual` to `tolerance` at the geometric
+/// `pace` per iteration (infinite if it does not shrink).
+fn iterations_to_reach(residual: f64, tolerance: f64, pace: f64) -> f64 {
+    if residual <= tolerance {
+        0.0
+    } else if pace < 1.0 && pace > 0.0 {
+        (tolerance / residual).ln() / pace.ln()
+    } else if pace == 0.0 {
+        1.0
+    } else {
+        f64::INFINITY
     }
 }
 
@@ -522,7 +610,7 @@ fn assemble(
     status: AdmmStatus,
     trace: Vec<IterationRecord>,
 ) -> AdmmSolution {
-    let Iterate { x, z, u, rho } = it;
+    let Iterate { x, z, u, rho, .. } = it;
     let n_fingers = task.fingers.len();
     let steps = layout.steps.len();
     let mut finger_forces = vec![vec![Vector3::zeros(); n_fingers]; steps];
@@ -576,9 +664,18 @@ fn assemble(
 mod tests {
     //! Property test: for random locations and forces, the torque the ADMM's own matrices give
     //! (the z-update's B_t z and the x-update's Σ K uv + g₀) equals Σ r × f computed directly
-    //! from the region geometry and the pose.
+    //! from the region geometry and the pose; and the pace test's count in closed form.
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn iterations_to_reach_is_the_geometric_count() {
+        // 1e-2 → 1e-6 at a factor 0.1 per iteration: exactly 4 iterations.
+        assert!((iterations_to_reach(1e-2, 1e-6, 0.1) - 4.0).abs() < 1e-12);
+        assert_eq!(iterations_to_reach(1e-7, 1e-6, 0.9), 0.0);
+        assert_eq!(iterations_to_reach(1e-2, 1e-6, 1.0), f64::INFINITY);
+        assert_eq!(iterations_to_reach(1e-2, 1e-6, 1.3), f64::INFINITY);
+    }
 
     #[test]
     fn torque_maps_equal_direct_cross_products() {

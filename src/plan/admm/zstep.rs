@@ -7,12 +7,13 @@
 //!            f = f_n (ẑ − μₑ ŝ), f_n ≥ f_min      (sliding ground contacts)
 //!            |f_c,i| ≤ F_max                       (per-component finger force bound)
 //! where B_t z = Σ r_c × f_c + Σ r_e × f_e is the torque for the fixed levers r. Every step is
-//! independent given x and u, but all steps go to clarabel as one block-diagonal problem:
-//! one factorisation pattern, one call per ADMM iteration.
+//! independent given x and u: steps with equal inputs are solved once, and the distinct ones go
+//! to clarabel as block-diagonal problems, one per thread (`AdmmSettings::threads`).
 
 use super::AdmmSettings;
 use super::csc::{Rows, Triplets};
 use super::layout::{Layout, StepSlots};
+use crate::pool;
 use crate::task::Task;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -115,6 +116,11 @@ fn step_key(
     key
 }
 
+/// Fewest distinct steps in a part of the z-update solved on a thread of its own (measured on
+/// the feasible sequences of the Table III searches: 8 was 1.4 times faster in total than one
+/// part, 4 and 16 slower than 8).
+const MIN_PART_STEPS: usize = 8;
+
 /// What the z-update is built from.
 struct Inputs<'a> {
     task: &'a Task,
@@ -176,6 +182,20 @@ impl Reduction {
         }
     }
 
+    /// The distinct steps in at most `threads` contiguous parts of at least
+    /// [`MIN_PART_STEPS`] steps each: the parts share no variable, so each is a problem of its
+    /// own, solved in parallel.
+    fn parts(&self, threads: usize) -> Vec<&[DistinctStep]> {
+        let count = threads.min(self.distinct.len() / MIN_PART_STEPS).max(1);
+        let size = self.distinct.len().div_ceil(count);
+        self.distinct.chunks(size.max(1)).collect()
+    }
+
+    /// One past the last reduced variable of distinct step `d`.
+    fn end_of(&self, layout: &Layout, d: &DistinctStep) -> usize {
+        d.offset + layout.steps[d.step].vars.len() + 3
+    }
+
     /// The force variables of every step from the solution of the reduced problem.
     fn expand(&self, layout: &Layout, reduced: &[f64]) -> Vec<f64> {
         let mut z = vec![0.0; layout.n];
@@ -222,16 +242,22 @@ impl Qp {
             slots: &inputs.layout.steps[t],
             offset: d.offset,
         };
-        self.force_cost(&s, inputs.settings.ground_force_weight);
         self.torque_penalty(inputs, &s, t);
-        self.force_balance(&s, inputs.task.wrenches[t].force);
-        self.force_bounds(&s, inputs.settings);
-        let narrow = 1.0 - inputs.settings.friction_margin;
+        self.force_terms(inputs.task, &s, t, inputs.settings);
+    }
+
+    /// The force cost and every constraint of step `t`, whose variables are `s`: everything
+    /// of the step but the torque penalty (none of it depends on the locations).
+    fn force_terms(&mut self, task: &Task, s: &StepVars, t: usize, settings: &AdmmSettings) {
+        self.force_cost(s, settings.ground_force_weight);
+        self.force_balance(s, task.wrenches[t].force);
+        self.force_bounds(s, settings);
+        let narrow = 1.0 - settings.friction_margin;
         let mu = Friction {
-            finger: narrow * inputs.task.object.mu,
-            ground: narrow * inputs.task.ground.mu,
+            finger: narrow * task.object.mu,
+            ground: narrow * task.ground.mu,
         };
-        self.friction_cones(&s, mu);
+        self.friction_cones(s, mu);
     }
 
     /// Σ‖f_c‖² (+ a small weight on ground forces).
@@ -389,12 +415,56 @@ pub(crate) fn solve(
         settings,
     };
     let reduction = Reduction::new(&inputs);
-    let mut qp = Qp::default();
-    for &d in &reduction.distinct {
-        qp.add_step(&inputs, d);
+    let parts = reduction.parts(settings.threads);
+    let solve_part = |part: &&[DistinctStep]| {
+        let start = part[0].offset;
+        let mut qp = Qp::default();
+        for &d in *part {
+            let local = DistinctStep {
+                offset: d.offset - start,
+                ..d
+            };
+            qp.add_step(&inputs, local);
+        }
+        let end = part.last().map_or(start, |d| reduction.end_of(layout, d));
+        solve_conic(qp.into_conic(end - start), settings.solver_tolerance)
+    };
+    let solved = pool::map(&parts, parts.len(), solve_part, |_, _| ());
+    let mut reduced = Vec::with_capacity(reduction.n);
+    for part in solved {
+        reduced.extend(part?);
     }
-    let reduced = solve_conic(qp.into_conic(reduction.n), settings.solver_tolerance)?;
     Ok(reduction.expand(layout, &reduced))
+}
+
+/// Whether forces exist for the steps `steps` that satisfy the z-update's constraints (force
+/// balance, cones, bounds, ground floors): the z-update is infeasible exactly when some step
+/// has none, whatever the locations, duals and ρ, since the torque enters only its cost.
+pub(crate) fn forces_exist(
+    task: &Task,
+    layout: &Layout,
+    steps: std::ops::Range<usize>,
+    settings: &AdmmSettings,
+) -> Result<bool, SubproblemFailure> {
+    let mut qp = Qp::default();
+    let mut n = 0;
+    if steps.clone().all(|t| layout.steps[t].vars.is_empty()) {
+        // No forces at all: only a step that needs none can be met.
+        return Ok(steps
+            .into_iter()
+            .all(|t| task.wrenches[t].force == Vector3::zeros()));
+    }
+    for t in steps {
+        let slots = &layout.steps[t];
+        let s = StepVars { slots, offset: n };
+        qp.force_terms(task, &s, t, settings);
+        n += slots.vars.len();
+    }
+    match solve_conic(qp.into_conic(n), settings.solver_tolerance) {
+        Ok(_) => Ok(true),
+        Err(SubproblemFailure::Infeasible) => Ok(false),
+        Err(e) => Err(e),
+    }
 }
 
 /// A conic problem min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ K, in clarabel's terms.
