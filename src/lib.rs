@@ -4,9 +4,11 @@
 //!
 //! Modules depend downwards only: `world` → `motion` → `task` → `dynamics` → `plan` → `sim`
 //! → `scenario`, `record` → `suite`, `learn` → `experiment` → `report` (and the command line
-//! in `src/cli/` over all of them). `settings` and `pool` are helpers any layer may use.
+//! in `src/cli/` over all of them). `settings`, `pool` and `atomic` are helpers any layer may
+//! use.
 #![warn(missing_docs)]
 
+pub mod atomic;
 pub mod commands;
 pub mod dynamics;
 pub mod experiment;

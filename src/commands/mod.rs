@@ -162,9 +162,9 @@ fn load_all(paths: &[PathBuf]) -> Result<Vec<Scenario>, CommandError> {
         .collect()
 }
 
-/// Writes a whole output file.
+/// Writes a whole output file (atomically: the old file or the new one, never a part).
 pub fn write_file(path: &Path, contents: &str) -> Result<(), CommandError> {
-    std::fs::write(path, contents).map_err(|source| CommandError::Write {
+    crate::atomic::write(path, contents).map_err(|source| CommandError::Write {
         file: path.to_path_buf(),
         source,
     })

@@ -185,7 +185,8 @@ impl DataFile {
     }
 }
 
-/// Replaces the first line of a dataset file.
+/// Replaces the first line of a dataset file (atomically: an interrupted rewrite of a large
+/// dataset must not lose it).
 fn rewrite_header(path: &Path, header: &Header) -> Result<(), LearnError> {
     let text = std::fs::read(path).map_err(|e| LearnError::io(path, e))?;
     let rest = text
@@ -195,7 +196,7 @@ fn rewrite_header(path: &Path, header: &Header) -> Result<(), LearnError> {
     let mut out = serde_json::to_vec(header).expect("the header serialises");
     out.push(b'\n');
     out.extend_from_slice(rest);
-    std::fs::write(path, out).map_err(|e| LearnError::io(path, e))
+    crate::atomic::write(path, out).map_err(|e| LearnError::io(path, e))
 }
 
 /// The best reward of an evaluated sequence through a state, and the next mode it takes.

@@ -78,7 +78,7 @@ impl Model {
             std::fs::create_dir_all(dir).map_err(|e| LearnError::io(dir, e))?;
         }
         let text = serde_json::to_string(&file).expect("a model serialises");
-        std::fs::write(path, text).map_err(|e| LearnError::io(path, e))
+        crate::atomic::write(path, text).map_err(|e| LearnError::io(path, e))
     }
 
     /// Reads a model file; a corrupt file, another format or weights that do not fit the

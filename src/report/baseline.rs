@@ -65,7 +65,7 @@ impl Baseline {
     /// Writes the baseline file.
     pub fn save(&self, path: &Path) -> Result<(), BaselineError> {
         let text = serde_json::to_string_pretty(self).expect("baselines serialise");
-        std::fs::write(path, text + "\n").map_err(|e| BaselineError {
+        crate::atomic::write(path, text + "\n").map_err(|e| BaselineError {
             file: path.to_path_buf(),
             message: e.to_string(),
         })

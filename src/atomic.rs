@@ -1,0 +1,74 @@
+//! Whole-file writes that cannot tear: the contents go to a temporary file beside the target,
+//! are flushed to disk, and replace the target by one rename, so an interrupted write (a kill,
+//! a full disk, a crash) leaves the old file or the new one, never part of either.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Writes `contents` to `path` atomically (see the module doc). On failure the target is as it
+/// was and the temporary file is removed.
+pub fn write(path: &Path, contents: impl AsRef<[u8]>) -> std::io::Result<()> {
+    let temp = temp_path(path);
+    let result = write_synced(&temp, contents.as_ref()).and_then(|()| std::fs::rename(&temp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result
+}
+
+/// `dir/.name.tmp-PID` beside `path`: the same file system, so the rename is atomic.
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Creates `path` with `contents` and waits until they are on disk.
+fn write_synced(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    let mut file = std::fs::File::create(path)?;
+    file.write_all(contents)?;
+    file.sync_all()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("dexplan-atomic-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_write_replaces_the_file_and_leaves_no_temporary() {
+        let d = dir("replace");
+        let path = d.join("out.json");
+        write(&path, "old").unwrap();
+        write(&path, "new").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_target_as_it_was() {
+        let d = dir("failed");
+        // The target is a non-empty directory: the rename fails after the data was written.
+        let target = d.join("report.md");
+        std::fs::create_dir_all(target.join("inside")).unwrap();
+        assert!(write(&target, "new").is_err());
+        assert!(target.join("inside").is_dir());
+        assert_eq!(
+            std::fs::read_dir(&d).unwrap().count(),
+            1,
+            "temporary removed"
+        );
+        // A missing directory is an error too, and creates nothing.
+        assert!(write(&d.join("missing/out.json"), "x").is_err());
+        assert!(!d.join("missing").exists());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}
