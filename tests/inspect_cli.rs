@@ -67,7 +67,7 @@ fn a_bad_scenario_is_a_clear_error() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("object.mass_kg") && err.contains("must be positive"),
+        err.contains("object.mass_kg") && err.contains("must be in [0.001, 1000] kg"),
         "{err}"
     );
     assert!(!err.contains("panicked"));

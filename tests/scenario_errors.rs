@@ -59,6 +59,24 @@ fn zero_or_negative_mass() {
 }
 
 #[test]
+fn values_outside_the_physical_range() {
+    // Each of these was accepted once and gave inf, null velocities or centimetres of nothing.
+    for (tag, table, line, field) in [
+        ("heavy", "object", "mass_kg = 1e308", "object.mass_kg"),
+        ("huge", "object", "size_m = [0.1, 0.1, 1e6]", "object.size_m"),
+        ("dt", "motion", "dt_s = 5e-324", "motion.dt_s"),
+        ("tip", "fingers", "tip_radius_m = 1e308", "fingers.tip_radius_m"),
+    ] {
+        let err = refused(tag, &with(table, line), field);
+        assert!(err.contains("the range dexplan is made for"), "{err}");
+    }
+    let yaw = "base = [{ position_m = [0.0, 0.0, 0.32], yaw_deg = -1e308 }]";
+    refused("yaw", &with("fingers", yaw), "fingers.base[0].yaw_deg");
+    let settle = format!("{}[sim]\nsettle_s = 1000.0\n", with("", ""));
+    refused("settle", &settle, "settle_s");
+}
+
+#[test]
 fn negative_friction() {
     refused("mu", &with("object", "mu = -0.1"), "object.mu");
     refused("mue", &with("ground", "mu = -0.5"), "ground.mu");

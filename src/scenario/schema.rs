@@ -254,6 +254,22 @@ fn positive(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioErro
     require_each(file, field, values, |v| v > 0.0, "must be positive")
 }
 
+/// Finite numbers in `range`, the physical range dexplan is made for (`unit` names it).
+fn within(
+    file: &Path,
+    field: &str,
+    values: &[f64],
+    range: std::ops::RangeInclusive<f64>,
+    unit: &str,
+) -> Result<(), ScenarioError> {
+    let what = format!(
+        "must be in [{}, {}] {unit}, the range dexplan is made for",
+        range.start(),
+        range.end()
+    );
+    require_each(file, field, values, |v| range.contains(&v), &what)
+}
+
 /// Finite numbers not below zero.
 fn non_negative(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
     require_each(file, field, values, |v| v >= 0.0, "must not be negative")
@@ -314,8 +330,9 @@ impl ScenarioFile {
 impl ObjectSpec {
     /// The box, with its inertia from the box unless one is given.
     fn build(&self, f: &Path) -> Result<BoxObject, ScenarioError> {
-        positive(f, "object.size_m", &self.size_m)?;
-        positive(f, "object.mass_kg", &[self.mass_kg])?;
+        // Objects a hand's fingers can hold: 1 mm to 2 m on a side, 1 g to 1000 kg.
+        within(f, "object.size_m", &self.size_m, 1e-3..=2.0, "m")?;
+        within(f, "object.mass_kg", &[self.mass_kg], 1e-3..=1e3, "kg")?;
         non_negative(f, "object.mu", &[self.mu])?;
         finite(f, "object.start_rotation_deg", &self.start_rotation_deg)?;
         let size = Vector3::from(self.size_m);
@@ -451,7 +468,7 @@ impl FingersSpec {
             }
         };
         if let Some(radius) = self.tip_radius_m {
-            positive(f, "fingers.tip_radius_m", &[radius])?;
+            within(f, "fingers.tip_radius_m", &[radius], 1e-4..=0.1, "m")?;
         }
         if self.base.is_empty() {
             return Err(ScenarioError::invalid(f, "fingers.base", "lists no finger"));
@@ -460,7 +477,13 @@ impl FingersSpec {
         for (i, b) in self.base.iter().enumerate() {
             let field = format!("fingers.base[{i}]");
             finite(f, &format!("{field}.position_m"), &b.position_m)?;
-            finite(f, &format!("{field}.yaw_deg"), &[b.yaw_deg])?;
+            within(
+                f,
+                &format!("{field}.yaw_deg"),
+                &[b.yaw_deg],
+                -360.0..=360.0,
+                "°",
+            )?;
             let base = Isometry3::from_parts(
                 Translation3::from(Vector3::from(b.position_m)),
                 UnitQuaternion::from_scaled_axis(Vector3::z() * b.yaw_deg.to_radians()),
@@ -517,7 +540,8 @@ impl MotionSpec {
 
     /// The time step and the segment and mode lengths.
     fn timing(&self, f: &Path) -> Result<Timing, ScenarioError> {
-        positive(f, "motion.dt_s", &[self.dt_s])?;
+        // A time step the integration and the finite differences of the motion stay accurate at.
+        within(f, "motion.dt_s", &[self.dt_s], 1e-3..=10.0, "s")?;
         if self.mode_steps == 0 {
             return Err(ScenarioError::invalid(
                 f,

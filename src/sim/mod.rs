@@ -215,7 +215,13 @@ impl SimSettings {
         )?;
         at_least_one("solver_iterations", self.solver_iterations)?;
         positive("contact_hz", self.contact_hz)?;
-        non_negative("settle_s", self.settle_s)?;
+        let settle = self.settle_s;
+        require(
+            "settle_s",
+            settle,
+            (0.0..=60.0).contains(&settle),
+            "must be in [0, 60] s (the scene only settles under gravity before the plan)",
+        )?;
         positive("standoff_m", self.standoff_m)?;
         positive("approach_s", self.approach_s)?;
         positive("retreat_s", self.retreat_s)?;
