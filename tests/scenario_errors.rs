@@ -63,9 +63,19 @@ fn values_outside_the_physical_range() {
     // Each of these was accepted once and gave inf, null velocities or centimetres of nothing.
     for (tag, table, line, field) in [
         ("heavy", "object", "mass_kg = 1e308", "object.mass_kg"),
-        ("huge", "object", "size_m = [0.1, 0.1, 1e6]", "object.size_m"),
+        (
+            "huge",
+            "object",
+            "size_m = [0.1, 0.1, 1e6]",
+            "object.size_m",
+        ),
         ("dt", "motion", "dt_s = 5e-324", "motion.dt_s"),
-        ("tip", "fingers", "tip_radius_m = 1e308", "fingers.tip_radius_m"),
+        (
+            "tip",
+            "fingers",
+            "tip_radius_m = 1e308",
+            "fingers.tip_radius_m",
+        ),
     ] {
         let err = refused(tag, &with(table, line), field);
         assert!(err.contains("the range dexplan is made for"), "{err}");

@@ -4,7 +4,7 @@
 use crate::plan::admm::{AdmmStatus, IterationRecord};
 use crate::plan::sequence::ContactSequence;
 use crate::task::Task;
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -246,6 +246,66 @@ pub enum PlanMismatch {
     /// Another number of fingers.
     #[error("the number of fingers differs from the scenario's")]
     Fingers,
+    /// Another mode length or number of modes.
+    #[error("{plan_modes} modes of {plan_steps} steps, the scenario has {modes} of {steps}")]
+    Modes {
+        /// The plan's modes.
+        plan_modes: usize,
+        /// The plan's `mode_steps`.
+        plan_steps: usize,
+        /// The scenario's modes.
+        modes: usize,
+        /// The scenario's steps per mode.
+        steps: usize,
+    },
+    /// A contact sequence that does not fit the scenario.
+    #[error("its sequence: {0}")]
+    Sequence(String),
+    /// A step that this scenario's plans cannot have.
+    #[error("step {step}: {why}")]
+    Step {
+        /// The step (0-based).
+        step: usize,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+/// Largest finger force a plan may hold, per component [N]: far above what a finger makes.
+const MAX_PLAN_FORCE: f64 = 1e3;
+
+/// Why a finger's entry at one step cannot be (`region` is what the sequence says).
+fn finger_problem(task: &Task, f: &PlanFinger, region: usize) -> Option<String> {
+    if f.region != region {
+        return Some(format!(
+            "a finger on region {} where the sequence says {region}",
+            f.region
+        ));
+    }
+    if !f
+        .force_world
+        .iter()
+        .all(|v| v.is_finite() && v.abs() <= MAX_PLAN_FORCE)
+    {
+        return Some(format!(
+            "finger force {:?} N is not finite or above {MAX_PLAN_FORCE} N",
+            f.force_world
+        ));
+    }
+    let Some(r) = task.region(region) else {
+        return (f.location_object.is_some() || f.force_world != [0.0; 3])
+            .then(|| "a free finger with a contact point or force".to_string());
+    };
+    let Some(p) = f.location_object else {
+        return Some(format!(
+            "a finger on region {region} without a contact point"
+        ));
+    };
+    let d = Vector3::from(p) - r.center.coords;
+    let off_plane = d.dot(&r.normal).abs();
+    let outside = (0..2).any(|i| d.dot(&r.tangents[i]).abs() > r.half_size[i] + 1e-6);
+    (!d.iter().all(|v| v.is_finite()) || off_plane > 1e-6 || outside)
+        .then(|| format!("contact point {p:?} m is not on region {region}"))
 }
 
 /// A vector as plan-file numbers.
@@ -332,6 +392,47 @@ impl ContactPlan {
             .any(|s| s.fingers.len() != task.fingers.len())
         {
             return Err(PlanMismatch::Fingers);
+        }
+        self.check_steps(task)
+    }
+
+    /// Checks every step against the sequence and the scenario: the sequence fits the task,
+    /// each finger's region is the sequence's, its contact point lies on that region, its force
+    /// is finite and bounded, and the desired pose is the scenario's motion.
+    fn check_steps(&self, task: &Task) -> Result<(), PlanMismatch> {
+        let timing = &task.trajectory.timing;
+        if self.mode_steps != timing.mode_steps || self.sequence.len() != task.trajectory.modes() {
+            return Err(PlanMismatch::Modes {
+                plan_modes: self.sequence.len(),
+                plan_steps: self.mode_steps,
+                modes: task.trajectory.modes(),
+                steps: timing.mode_steps,
+            });
+        }
+        let step = |step: usize, why: String| PlanMismatch::Step { step, why };
+        self.contact_sequence()
+            .check(task)
+            .map_err(|e| PlanMismatch::Sequence(e.to_string()))?;
+        for (t, s) in self.steps.iter().enumerate() {
+            let regions = &self.sequence[t / self.mode_steps];
+            for (f, &region) in s.fingers.iter().zip(regions) {
+                if let Some(why) = finger_problem(task, f, region) {
+                    return Err(step(t, why));
+                }
+            }
+            let want = &task.trajectory.steps[t].pose;
+            let q = s.desired.quaternion_wxyz;
+            let rotation = UnitQuaternion::new_normalize(Quaternion::new(q[0], q[1], q[2], q[3]));
+            let position = Vector3::from(s.desired.position);
+            let unit = (q.iter().map(|v| v * v).sum::<f64>().sqrt() - 1.0).abs() <= 1e-6;
+            let same = (position - want.translation.vector).norm() <= 1e-6
+                && rotation.angle_to(&want.rotation) <= 1e-6;
+            if !(unit && same) {
+                return Err(step(
+                    t,
+                    "the desired pose is not this scenario's motion".into(),
+                ));
+            }
         }
         Ok(())
     }
