@@ -7,10 +7,11 @@ use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::PolicyValue;
 use crate::pool;
 use crate::record::{RecordError, Recorder};
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{Scenario, ScenarioError, ScenarioFile};
 use crate::sim::execute::{Execution, ExecutionInputs, execute};
 use crate::sim::{Backend, Scene, SimError};
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -35,6 +36,21 @@ pub enum RunError {
         line: usize,
         /// What the JSON reader said.
         reason: String,
+    },
+    /// A result of this task made from other inputs than the current run's.
+    #[error(
+        "{file}: line {line}: task `{task}` was run with {changed}; pass --fresh to run the \
+         suite again, or choose another --out"
+    )]
+    Stale {
+        /// The results file.
+        file: PathBuf,
+        /// The line (1-based).
+        line: usize,
+        /// The task.
+        task: String,
+        /// What differs, in words.
+        changed: &'static str,
     },
     /// Writing results failed.
     #[error("{file}: {source}")]
@@ -85,6 +101,64 @@ pub struct TaskResult {
     pub realtime_factor: f64,
     /// The recording, if one was written.
     pub recording: Option<PathBuf>,
+}
+
+/// What a suite result was made from besides the code and the backend, as SHA-256 digests: an
+/// earlier result is resumed only when its inputs are the current run's.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Inputs {
+    /// The scenario file's bytes, then those of the finger model it names (if any).
+    pub scenario: String,
+    /// The guiding model file's bytes (none: the untrained search).
+    pub model: Option<String>,
+}
+
+impl Inputs {
+    /// The inputs of `scenario` run with the model file whose bytes are `model`. A scenario
+    /// that cannot be read gets the digest of nothing (it fails when it is run).
+    pub fn of(scenario: &Path, model: Option<&[u8]>) -> Self {
+        let mut hash = Sha256::new();
+        hash.update(std::fs::read(scenario).unwrap_or_default());
+        let finger_model = ScenarioFile::read(scenario)
+            .ok()
+            .and_then(|f| f.fingers.model)
+            .map(|rel| scenario.parent().unwrap_or(Path::new(".")).join(rel));
+        if let Some(file) = finger_model {
+            hash.update(b"\0finger model\0");
+            hash.update(std::fs::read(file).unwrap_or_default());
+        }
+        Self {
+            scenario: hex(&hash.finalize()),
+            model: model.map(|bytes| hex(&Sha256::digest(bytes))),
+        }
+    }
+
+    /// How `earlier` differs from these inputs, in words (none when it does not).
+    fn changed(&self, earlier: &Inputs) -> Option<&'static str> {
+        if self.scenario != earlier.scenario {
+            return Some("another version of its scenario file or finger model");
+        }
+        match (&earlier.model, &self.model) {
+            (a, b) if a == b => None,
+            (None, _) => Some("the untrained search (no --model)"),
+            (_, None) => Some("a --model file (now none is given)"),
+            _ => Some("another --model file"),
+        }
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A line of `results.jsonl`: a task's result and the inputs it was made from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResultLine {
+    /// The result.
+    #[serde(flatten)]
+    pub result: TaskResult,
+    /// What it was made from.
+    pub inputs: Inputs,
 }
 
 /// A planned and executed scenario.
@@ -276,29 +350,38 @@ pub fn execute_plan(
     Ok(execute(&inputs, sim.as_mut(), observer))
 }
 
-/// Results already in a results file, for resuming (none when there is no file). A last line
-/// without its newline (a run killed while writing it) is cut off the file, so the next result
-/// starts a line of its own, and its task runs again; any other line that is not a result is
-/// an error naming the line.
-pub fn read_results(path: &Path) -> Result<Vec<TaskResult>, RunError> {
+/// The lines of a results file, for resuming (none when there is no file).
+#[derive(Debug, Default)]
+pub struct EarlierResults {
+    /// The complete lines, in file order.
+    pub lines: Vec<ResultLine>,
+    /// A last line without its newline (a run killed while writing it) was cut off the file.
+    pub torn: bool,
+}
+
+/// Results already in a results file, for resuming. A last line without its newline is cut
+/// off the file, so the next result starts a line of its own, and its task runs again; any
+/// other line that is not a result is an error naming the line.
+pub fn read_results(path: &Path) -> Result<EarlierResults, RunError> {
     let io = |source| RunError::Io {
         file: path.to_path_buf(),
         source,
     };
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(EarlierResults::default()),
         Err(e) => return Err(io(e)),
     };
     let complete = text.rfind('\n').map_or(0, |i| i + 1);
-    if complete < text.len() {
+    let torn = complete < text.len();
+    if torn {
         let file = std::fs::OpenOptions::new()
             .write(true)
             .open(path)
             .map_err(io)?;
         file.set_len(complete as u64).map_err(io)?;
     }
-    text[..complete]
+    let lines = text[..complete]
         .lines()
         .enumerate()
         .map(|(i, line)| {
@@ -308,11 +391,12 @@ pub fn read_results(path: &Path) -> Result<Vec<TaskResult>, RunError> {
                 reason: e.to_string(),
             })
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    Ok(EarlierResults { lines, torn })
 }
 
-/// Appends one result as a JSON line and flushes it to disk.
-pub fn append_result(path: &Path, result: &TaskResult) -> Result<(), RunError> {
+/// Appends one result line and flushes it to disk.
+pub fn append_result(path: &Path, line: &ResultLine) -> Result<(), RunError> {
     let io = |source| RunError::Io {
         file: path.to_path_buf(),
         source,
@@ -322,8 +406,9 @@ pub fn append_result(path: &Path, result: &TaskResult) -> Result<(), RunError> {
         .append(true)
         .open(path)
         .map_err(io)?;
-    let line = serde_json::to_string(result).expect("results serialise");
-    writeln!(f, "{line}").map_err(io)?;
+    let text = serde_json::to_string(line).expect("results serialise");
+    // One write of the whole line, so a kill leaves at most one torn last line.
+    f.write_all(format!("{text}\n").as_bytes()).map_err(io)?;
     f.sync_data().map_err(io)
 }
 
@@ -338,6 +423,8 @@ pub struct SuiteOptions {
     pub out: PathBuf,
     /// Write a recording per task into the output folder.
     pub record: bool,
+    /// The model file guiding the searches (its bytes are part of each result's inputs).
+    pub model: Option<PathBuf>,
 }
 
 /// What happened to one scenario of a suite.
@@ -349,11 +436,15 @@ pub enum SuiteEvent {
     Done(TaskResult),
     /// Could not be run (the error names the scenario); the suite goes on.
     Failed(PathBuf, RunError),
+    /// The results file ended in a torn line (a run killed while writing it), now dropped.
+    TornLine(PathBuf),
 }
 
-/// Runs every scenario of `scenarios` not yet in `out/results.jsonl` (planned with `policy`,
-/// executed on the backend), appending each result as soon as it is done; `on_event` sees every
-/// scenario (for progress). Returns the results in suite order.
+/// Runs every scenario of `scenarios` not yet in `out/results.jsonl` with the same inputs
+/// (planned with `policy`, executed on the backend), appending each result as soon as it is
+/// done; `on_event` sees every scenario (for progress). An earlier result of a scenario on this
+/// backend made from other inputs is an error: nothing is run. Returns the results in suite
+/// order.
 pub fn run_suite(
     scenarios: &[PathBuf],
     policy: &dyn PolicyValue,
@@ -365,16 +456,22 @@ pub fn run_suite(
         source,
     })?;
     let results_file = options.out.join("results.jsonl");
-    let earlier = read_results(&results_file)?;
-    let mut done: Vec<Option<TaskResult>> = scenarios
+    let model = match &options.model {
+        Some(file) => Some(std::fs::read(file).map_err(|source| RunError::Io {
+            file: file.clone(),
+            source,
+        })?),
+        None => None,
+    };
+    let inputs: Vec<Inputs> = scenarios
         .iter()
-        .map(|s| {
-            earlier
-                .iter()
-                .find(|r| &r.scenario == s && r.backend == options.backend)
-                .cloned()
-        })
+        .map(|s| Inputs::of(s, model.as_deref()))
         .collect();
+    let earlier = read_results(&results_file)?;
+    if earlier.torn {
+        on_event(&SuiteEvent::TornLine(results_file.clone()));
+    }
+    let mut done = resumed(scenarios, &inputs, options.backend, &earlier, &results_file)?;
     for r in done.iter().flatten() {
         on_event(&SuiteEvent::Resumed(r.clone()));
     }
@@ -395,15 +492,53 @@ pub fn run_suite(
         let i = todo[k];
         match result {
             Ok(r) => {
-                append_result(&results_file, &r)?;
-                on_event(&SuiteEvent::Done(r.clone()));
-                done[i] = Some(r);
+                let line = ResultLine {
+                    result: r,
+                    inputs: inputs[i].clone(),
+                };
+                append_result(&results_file, &line)?;
+                on_event(&SuiteEvent::Done(line.result.clone()));
+                done[i] = Some(line.result);
             }
             Err(e) => on_event(&SuiteEvent::Failed(scenarios[i].clone(), e)),
         }
         Ok::<(), RunError>(())
     })?;
     Ok(done.into_iter().flatten().collect())
+}
+
+/// The earlier result of each scenario on `backend` (the first line of it); an error when one
+/// was made from other inputs.
+fn resumed(
+    scenarios: &[PathBuf],
+    inputs: &[Inputs],
+    backend: Backend,
+    earlier: &EarlierResults,
+    file: &Path,
+) -> Result<Vec<Option<TaskResult>>, RunError> {
+    scenarios
+        .iter()
+        .zip(inputs)
+        .map(|(s, now)| {
+            let found = earlier
+                .lines
+                .iter()
+                .enumerate()
+                .find(|(_, l)| &l.result.scenario == s && l.result.backend == backend);
+            let Some((i, line)) = found else {
+                return Ok(None);
+            };
+            match now.changed(&line.inputs) {
+                None => Ok(Some(line.result.clone())),
+                Some(changed) => Err(RunError::Stale {
+                    file: file.to_path_buf(),
+                    line: i + 1,
+                    task: line.result.task.clone(),
+                    changed,
+                }),
+            }
+        })
+        .collect()
 }
 
 fn file_stem(path: &Path) -> String {

@@ -60,6 +60,16 @@ impl SuiteArgs {
                 }
                 SuiteEvent::Done(r) => r.to_string(),
                 SuiteEvent::Failed(path, e) => format!("{}: failed: {e}", path.display()),
+                SuiteEvent::TornLine(file) => {
+                    bar.suspend(|| {
+                        println!(
+                            "{}: the last line was cut short (a run killed while writing it) \
+                             and was dropped; its task runs again",
+                            file.display()
+                        )
+                    });
+                    return;
+                }
             };
             bar.suspend(|| println!("{line}"));
             bar.inc(1);

@@ -76,6 +76,7 @@ pub fn suite(
         threads: c.threads,
         out: c.out.clone(),
         record: c.record,
+        model: c.model.clone(),
     };
     let mut failures = 0;
     let results = run_suite(&suite.scenarios, policy.as_ref(), &options, &mut |e| {
