@@ -56,7 +56,12 @@ fn the_cli_reports_a_numerical_failure_with_finite_numbers() {
     let shipped = std::fs::read_to_string(common::repo("scenarios/primitives/S.toml")).unwrap();
     let text = format!("{shipped}\n[planner.admm]\nsolver_tolerance = 1e-15\n");
     let path = common::scenario_file("numerical", &text);
-    let args = ["evaluate", path.to_str().unwrap(), "--sequence", "3,0 3,0 3,0 3,0 3,0 3,0"];
+    let args = [
+        "evaluate",
+        path.to_str().unwrap(),
+        "--sequence",
+        "3,0 3,0 3,0 3,0 3,0 3,0",
+    ];
     let out = common::dexplan(&[&args[..], &["--json"]].concat());
     assert!(out.status.success(), "a score, not an error");
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
