@@ -2,7 +2,8 @@
 //! can be edited into one that cannot be (forces of 1e308, a zero quaternion, a contact point
 //! off its region, a touching finger without a point, two fingers on one region, another mode
 //! length, a sequence that disagrees with the steps, another task's motion) is refused with the
-//! step and the reason; the unedited plan passes.
+//! field (the step's, e.g. `steps[10].fingers[0].force_world`) and the reason; the unedited
+//! plan passes.
 
 mod common;
 
@@ -30,33 +31,37 @@ fn every_edit_that_breaks_the_plan_is_refused() {
         (
             "force",
             |p| p.steps[10].fingers[0].force_world = [1e308, 0.0, 0.0],
-            "finger force",
+            "field `steps[10].fingers[0].force_world`",
         ),
         (
             "quaternion",
             |p| p.steps[10].desired.quaternion_wxyz = [0.0; 4],
-            "desired pose",
+            "field `steps[10].desired`: not this scenario's motion",
         ),
         (
             "off region",
             |p| p.steps[10].fingers[0].location_object = Some([0.3, 0.0, 0.0]),
-            "not on region 3",
+            "field `steps[10].fingers[0].location_object`: [0.3, 0.0, 0.0] m is not on region 3",
         ),
         (
             "no point",
             |p| p.steps[10].fingers[0].location_object = None,
-            "without a contact point",
+            "field `steps[10].fingers[0].location_object`: missing",
         ),
         (
             "two on one",
             |p| p.sequence[2] = vec![3, 3],
-            "two fingers on region 3",
+            "field `sequence`: mode 2: two fingers on region 3",
         ),
-        ("mode length", |p| p.mode_steps = 4, "modes of 4 steps"),
+        (
+            "mode length",
+            |p| p.mode_steps = 4,
+            "`mode_steps`: 6 modes of 4 steps",
+        ),
         (
             "disagrees",
             |p| p.sequence[2] = vec![4, 0],
-            "where the sequence says 4",
+            "field `steps[16].fingers[0].region`: region 3 where the sequence says 4",
         ),
     ];
     for (name, edit, expected) in edits {

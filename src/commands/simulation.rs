@@ -12,7 +12,7 @@ use crate::sim::Backend;
 use crate::sim::execute::Execution;
 use crate::suite::{RunOutput, TaskResult, execute_plan, run_scenario};
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What `run` does: plan a scenario and prove the plan in simulation.
 #[derive(Debug, Clone, PartialEq)]
@@ -121,14 +121,7 @@ pub struct ExecuteReport {
 
 /// Executes a plan file open-loop; a plan made for another scenario is refused.
 pub fn execute(o: &ExecuteOptions) -> Result<ExecuteReport, CommandError> {
-    let scenario = Scenario::load(&o.scenario)?;
-    let plan = ContactPlan::load(&o.plan)?;
-    plan.check_matches(scenario.task())
-        .map_err(|why| CommandError::PlanMismatch {
-            plan: o.plan.clone(),
-            scenario: o.scenario.clone(),
-            why,
-        })?;
+    let (scenario, plan) = load_plan(&o.scenario, &o.plan)?;
     let mut recorder = o
         .record
         .as_deref()
@@ -143,6 +136,20 @@ pub fn execute(o: &ExecuteOptions) -> Result<ExecuteReport, CommandError> {
         execution,
         recording: recorder.map(Recorder::finish).transpose()?,
     })
+}
+
+/// A scenario and a plan file checked against it, step by step: what `execute` runs.
+pub fn load_plan(scenario: &Path, plan: &Path) -> Result<(Scenario, ContactPlan), CommandError> {
+    let loaded = Scenario::load(scenario)?;
+    let contact_plan = ContactPlan::load(plan)?;
+    contact_plan
+        .check_matches(loaded.task())
+        .map_err(|why| CommandError::PlanMismatch {
+            plan: plan.to_path_buf(),
+            scenario: scenario.to_path_buf(),
+            why,
+        })?;
+    Ok((loaded, contact_plan))
 }
 
 impl fmt::Display for ExecuteReport {

@@ -11,7 +11,7 @@
 
 use super::error::{DataFault, LearnError};
 use super::features::{ActionSpace, GOAL_FEATURES, goal_features};
-use super::model::{Learned, load_guide};
+use super::model::{Learned, check_hand, load_guide};
 use super::records::CollectSettings;
 use super::tasks::composite_task;
 use crate::plan::Problem;
@@ -19,10 +19,11 @@ use crate::plan::mcts::{Exploration, MctsSettings, NodeRecord, Search, SearchOut
 use crate::plan::modes::Mode;
 use crate::plan::policy::{PolicyValue, Uniform, intermediate_goal};
 use crate::pool;
+use crate::scenario::MAX_STEPS;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeSet, HashMap};
 use std::fs::File;
-use std::io::{BufRead, Seek, Write};
+use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -77,6 +78,99 @@ pub struct TaskRecord {
     pub time_s: f64,
     /// The samples.
     pub samples: Vec<Sample>,
+}
+
+/// Largest goal feature a sample may hold: the features are positions [m] and rotation
+/// vectors [rad] of a motion on a table, and their squares must stay finite in training.
+const MAX_GOAL_FEATURE: f64 = 1e3;
+
+impl TaskRecord {
+    /// Every count, index and number of the task and its samples in range and consistent with
+    /// each other; on failure the field and why.
+    fn check(&self) -> Result<(), (String, String)> {
+        let fault = |field: &str, reason: String| Err((field.to_string(), reason));
+        if let Err((field, why)) = check_hand(self.fingers, self.regions) {
+            return fault(field, why.to_string());
+        }
+        if !(1..=MAX_STEPS).contains(&self.steps) {
+            return fault(
+                "steps",
+                format!("{} is outside 1..={MAX_STEPS}", self.steps),
+            );
+        }
+        if !(1..=self.steps).contains(&self.goal_horizon) {
+            let why = format!(
+                "{} is outside 1..={} (the steps)",
+                self.goal_horizon, self.steps
+            );
+            return fault("goal_horizon", why);
+        }
+        if !(self.time_s.is_finite() && self.time_s >= 0.0) {
+            return fault("time_s", format!("{} is not a duration", self.time_s));
+        }
+        let actions = ActionSpace::new(self.fingers, self.regions).len();
+        for (j, s) in self.samples.iter().enumerate() {
+            s.check(actions, self.steps)
+                .map_err(|(field, why)| (format!("samples[{j}].{field}"), why))?;
+        }
+        Ok(())
+    }
+}
+
+impl Sample {
+    /// The sample's indices below `actions`, at most `steps` modes chosen, the legal actions
+    /// distinct and ascending, the policy a distribution over them, the goal finite, value and
+    /// reward in [0, 1]; on failure the field and why.
+    fn check(&self, actions: usize, steps: usize) -> Result<(), (String, String)> {
+        let fault = |field: String, reason: String| Err((field, reason));
+        if self.modes.len() > steps {
+            return fault(
+                "modes".into(),
+                format!("{} modes in {steps} steps", self.modes.len()),
+            );
+        }
+        for (name, list) in [("modes", &self.modes), ("legal", &self.legal)] {
+            if let Some(k) = list.iter().position(|&m| m as usize >= actions) {
+                let why = format!("{} is not one of the {actions} modes", list[k]);
+                return fault(format!("{name}[{k}]"), why);
+            }
+        }
+        if let Some(k) = self.legal.windows(2).position(|w| w[0] >= w[1]) {
+            return fault(format!("legal[{}]", k + 1), "not ascending".into());
+        }
+        if let Some(k) = self
+            .goal
+            .iter()
+            .position(|v| !(-MAX_GOAL_FEATURE..=MAX_GOAL_FEATURE).contains(v))
+        {
+            let why = format!(
+                "{} is not finite or outside ±{MAX_GOAL_FEATURE}",
+                self.goal[k]
+            );
+            return fault(format!("goal[{k}]"), why);
+        }
+        if !self.policy.is_empty() {
+            if self.policy.len() != self.legal.len() {
+                let why = format!(
+                    "{} values for {} legal actions",
+                    self.policy.len(),
+                    self.legal.len()
+                );
+                return fault("policy".into(), why);
+            }
+            let sum: f64 = self.policy.iter().map(|&p| p as f64).sum();
+            let each = self.policy.iter().all(|p| p.is_finite() && *p >= 0.0);
+            if !each || (sum - 1.0).abs() > 1e-3 {
+                return fault("policy".into(), format!("not a distribution (sum {sum})"));
+            }
+        }
+        for (name, v) in [("value", self.value), ("reward", self.reward)] {
+            if !(0.0..=1.0).contains(&v) {
+                return fault(name.into(), format!("{v} is outside [0, 1]"));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The first line of a dataset file.
@@ -142,12 +236,13 @@ struct DataFile {
 
 impl DataFile {
     fn read(path: &Path) -> Result<Self, LearnError> {
-        let file = File::open(path).map_err(|e| LearnError::io(path, e))?;
-        let reader = std::io::BufReader::new(file);
-        let mut lines = Vec::new();
-        for line in reader.split(b'\n') {
-            lines.push(line.map_err(|e| LearnError::io(path, e))?);
-        }
+        let bytes = std::fs::read(path).map_err(|e| LearnError::io(path, e))?;
+        let ends_complete = bytes.last() == Some(&b'\n');
+        let lines: Vec<&[u8]> = bytes.split(|&b| b == b'\n').collect();
+        let lines = match ends_complete {
+            true => &lines[..lines.len() - 1],
+            false => &lines[..],
+        };
         let bad = |line: usize, reason: DataFault| LearnError::Data {
             file: path.to_path_buf(),
             line,
@@ -169,11 +264,15 @@ impl DataFile {
             }
             match serde_json::from_slice::<TaskRecord>(line) {
                 Ok(t) => {
+                    t.check().map_err(|(field, reason)| {
+                        bad(i + 1, DataFault::Field { field, reason })
+                    })?;
                     tasks.push(t);
                     good_bytes += line.len() as u64 + 1;
                 }
                 // A last line without its newline is a write that was cut off.
-                Err(_) if i + 1 == count => break,
+                Err(_) if i + 1 == count && !ends_complete => break,
+                Err(e) if i + 1 == count => return Err(bad(i + 1, DataFault::BadLastLine(e))),
                 Err(e) => return Err(bad(i + 1, e.into())),
             }
         }

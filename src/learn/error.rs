@@ -38,14 +38,20 @@ pub enum LearnError {
     #[error("setting `{}`: {}", .0.field, .0.reason)]
     Settings(#[from] Invalid),
     /// Training was given datasets without a single task.
-    #[error("setting `data`: no tasks collected yet")]
-    NoTasks,
+    #[error("{}: no task line after line 1 (the header): no tasks collected yet", files_named(.0))]
+    NoTasks(Vec<PathBuf>),
     /// The base scenario of the tasks.
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
     /// A tensor operation failed (a bug, not bad input).
     #[error("tensor operation: {0}")]
     Tensor(#[from] candle_core::Error),
+}
+
+/// Files as a list for a message.
+fn files_named(files: &[PathBuf]) -> String {
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    names.join(", ")
 }
 
 impl LearnError {
@@ -78,6 +84,18 @@ pub enum DataFault {
     /// A collection resumed with other settings than the file's.
     #[error("collected with other settings; pass --fresh to start over")]
     OtherSettings,
+    /// A value of a task line that cannot be: out of range, not finite, or inconsistent with
+    /// the task's other values.
+    #[error("field `{field}`: {reason}")]
+    Field {
+        /// The field, e.g. `samples[3].legal[0]`.
+        field: String,
+        /// Why.
+        reason: String,
+    },
+    /// A complete last line (it ends with a newline) that is not a task: not a cut-off write.
+    #[error("a complete line that is not a task: {0}")]
+    BadLastLine(serde_json::Error),
     /// A task whose hand, regions or goal horizon differ from the first task's.
     #[error("task {0} has another hand, regions or goal horizon than the first task")]
     MixedTasks(usize),

@@ -178,6 +178,32 @@ const MAX_WIDTH: u64 = 4096;
 /// Most hidden layers per network.
 const MAX_LAYERS: u64 = 16;
 
+/// A hand of `fingers` on `regions` regions that a model or a dataset can be for: each count
+/// in range and their modes few enough for one-byte mode indices; on failure the count
+/// (`fingers` or `regions`) and why.
+pub(crate) fn check_hand(fingers: usize, regions: usize) -> Result<(), (&'static str, ModelFault)> {
+    let range = |field, value: usize, max| {
+        let value = value as u64;
+        match (1..=max).contains(&value) {
+            true => Ok(()),
+            false => Err((field, ModelFault::OutOfRange { value, min: 1, max })),
+        }
+    };
+    range("fingers", fingers, MAX_FINGERS)?;
+    range("regions", regions, MAX_REGIONS)?;
+    let modes = mode_count(fingers as u64, regions as u64);
+    if modes > MAX_MODES {
+        let fault = ModelFault::TooManyModes {
+            fingers,
+            regions,
+            modes,
+            max: MAX_MODES,
+        };
+        return Err(("regions", fault));
+    }
+    Ok(())
+}
+
 /// The counts, sizes and statistics of a model file's record, checked before anything is
 /// allocated from them; on failure the field and why.
 fn check_info(info: &ModelInfo) -> Result<(), (&'static str, ModelFault)> {
@@ -188,18 +214,10 @@ fn check_info(info: &ModelInfo) -> Result<(), (&'static str, ModelFault)> {
             false => Err((field, ModelFault::OutOfRange { value, min, max })),
         }
     };
-    range("info.fingers", info.fingers, 1, MAX_FINGERS)?;
-    range("info.regions", info.regions, 1, MAX_REGIONS)?;
-    let modes = mode_count(info.fingers as u64, info.regions as u64);
-    if modes > MAX_MODES {
-        let fault = ModelFault::TooManyModes {
-            fingers: info.fingers,
-            regions: info.regions,
-            modes,
-            max: MAX_MODES,
-        };
-        return Err(("info.regions", fault));
-    }
+    check_hand(info.fingers, info.regions).map_err(|(field, fault)| match field {
+        "fingers" => ("info.fingers", fault),
+        _ => ("info.regions", fault),
+    })?;
     let net = &info.training.net;
     range("info.training.net.recurrent", net.recurrent, 1, MAX_WIDTH)?;
     for (field, layers) in [

@@ -105,7 +105,9 @@ impl Hand {
             goal_horizon: t.goal_horizon,
         };
         let Some((_, first)) = tasks.next() else {
-            return Err(LearnError::NoTasks);
+            return Err(LearnError::NoTasks(
+                data.iter().map(|d| d.file.clone()).collect(),
+            ));
         };
         let hand = of(first);
         match tasks.find(|(_, t)| of(t) != hand) {

@@ -202,7 +202,7 @@ pub enum PlanFileError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanMismatch {
     /// Another object mass.
-    #[error("object mass {plan} kg, the scenario's is {scenario} kg")]
+    #[error("field `object.mass`: {plan} kg, the scenario's is {scenario} kg")]
     Mass {
         /// The plan's [kg].
         plan: f64,
@@ -210,7 +210,7 @@ pub enum PlanMismatch {
         scenario: f64,
     },
     /// Another object size.
-    #[error("object size {plan:?} m, the scenario's is {scenario:?} m")]
+    #[error("field `object.size`: {plan:?} m, the scenario's is {scenario:?} m")]
     Size {
         /// The plan's [m].
         plan: [f64; 3],
@@ -218,21 +218,25 @@ pub enum PlanMismatch {
         scenario: [f64; 3],
     },
     /// Other friction coefficients.
-    #[error("friction coefficients differ from the scenario's")]
+    #[error(
+        "fields `object.mu`, `object.mu_ground`: friction coefficients differ from the scenario's"
+    )]
     Friction,
     /// Another number of regions.
-    #[error("{plan} regions, the scenario has {scenario}")]
+    #[error("field `regions`: {plan} regions, the scenario has {scenario}")]
     RegionCount {
         /// The plan's.
         plan: usize,
         /// The scenario's.
         scenario: usize,
     },
-    /// A region with another centre, normal or size.
-    #[error("region {0} differs from the scenario's")]
+    /// A region (its index in `regions`) with another centre, normal or size.
+    #[error("field `regions[{0}]`: centre, normal or size differs from the scenario's region")]
     Region(usize),
     /// Another step or length.
-    #[error("{plan_steps} steps of {plan_dt} s, the scenario has {steps} of {dt} s")]
+    #[error(
+        "fields `steps`, `dt`: {plan_steps} steps of {plan_dt} s, the scenario has {steps} of {dt} s"
+    )]
     Steps {
         /// The plan's steps.
         plan_steps: usize,
@@ -244,10 +248,12 @@ pub enum PlanMismatch {
         dt: f64,
     },
     /// Another number of fingers.
-    #[error("the number of fingers differs from the scenario's")]
+    #[error("field `steps[..].fingers`: the number of fingers differs from the scenario's")]
     Fingers,
     /// Another mode length or number of modes.
-    #[error("{plan_modes} modes of {plan_steps} steps, the scenario has {modes} of {steps}")]
+    #[error(
+        "fields `sequence`, `mode_steps`: {plan_modes} modes of {plan_steps} steps, the scenario has {modes} of {steps}"
+    )]
     Modes {
         /// The plan's modes.
         plan_modes: usize,
@@ -259,13 +265,15 @@ pub enum PlanMismatch {
         steps: usize,
     },
     /// A contact sequence that does not fit the scenario.
-    #[error("its sequence: {0}")]
+    #[error("field `sequence`: {0}")]
     Sequence(String),
     /// A step that this scenario's plans cannot have.
-    #[error("step {step}: {why}")]
+    #[error("field `steps[{step}].{field}`: {why}")]
     Step {
         /// The step (0-based).
         step: usize,
+        /// The field of the step, e.g. `fingers[0].region`.
+        field: String,
         /// What is wrong.
         why: String,
     },
@@ -274,38 +282,47 @@ pub enum PlanMismatch {
 /// Largest finger force a plan may hold, per component [N]: far above what a finger makes.
 const MAX_PLAN_FORCE: f64 = 1e3;
 
-/// Why a finger's entry at one step cannot be (`region` is what the sequence says).
-fn finger_problem(task: &Task, f: &PlanFinger, region: usize) -> Option<String> {
+/// Why finger `k`'s entry at one step cannot be (`region` is what the sequence says): the
+/// field at fault and why.
+fn finger_problem(
+    task: &Task,
+    k: usize,
+    f: &PlanFinger,
+    region: usize,
+) -> Option<(String, String)> {
+    let field = |name: &str| format!("fingers[{k}].{name}");
     if f.region != region {
-        return Some(format!(
-            "a finger on region {} where the sequence says {region}",
-            f.region
-        ));
+        let why = format!("region {} where the sequence says {region}", f.region);
+        return Some((field("region"), why));
     }
     if !f
         .force_world
         .iter()
         .all(|v| v.is_finite() && v.abs() <= MAX_PLAN_FORCE)
     {
-        return Some(format!(
-            "finger force {:?} N is not finite or above {MAX_PLAN_FORCE} N",
+        let why = format!(
+            "{:?} N is not finite or above {MAX_PLAN_FORCE} N",
             f.force_world
-        ));
+        );
+        return Some((field("force_world"), why));
     }
     let Some(r) = task.region(region) else {
-        return (f.location_object.is_some() || f.force_world != [0.0; 3])
-            .then(|| "a free finger with a contact point or force".to_string());
+        return (f.location_object.is_some() || f.force_world != [0.0; 3]).then(|| {
+            let why = "a free finger with a contact point or force".to_string();
+            (field("location_object"), why)
+        });
     };
     let Some(p) = f.location_object else {
-        return Some(format!(
-            "a finger on region {region} without a contact point"
-        ));
+        let why = format!("missing for a finger on region {region}");
+        return Some((field("location_object"), why));
     };
     let d = Vector3::from(p) - r.center.coords;
     let off_plane = d.dot(&r.normal).abs();
     let outside = (0..2).any(|i| d.dot(&r.tangents[i]).abs() > r.half_size[i] + 1e-6);
-    (!d.iter().all(|v| v.is_finite()) || off_plane > 1e-6 || outside)
-        .then(|| format!("contact point {p:?} m is not on region {region}"))
+    (!d.iter().all(|v| v.is_finite()) || off_plane > 1e-6 || outside).then(|| {
+        let why = format!("{p:?} m is not on region {region}");
+        (field("location_object"), why)
+    })
 }
 
 /// A vector as plan-file numbers.
@@ -338,7 +355,8 @@ impl ContactPlan {
                 found,
             });
         }
-        serde_json::from_value(value).map_err(|e| PlanFileError::Parse {
+        // Parsed again from the text, so that an error gives its line and column.
+        serde_json::from_str(&text).map_err(|e| PlanFileError::Parse {
             file: path.to_path_buf(),
             message: e.to_string(),
         })
@@ -370,12 +388,12 @@ impl ContactPlan {
                 scenario: task.regions.len(),
             });
         }
-        for (p, r) in self.regions.iter().zip(&task.regions) {
+        for (i, (p, r)) in self.regions.iter().zip(&task.regions).enumerate() {
             let same = (0..3)
                 .all(|i| close(p.center[i], r.center[i]) && close(p.normal[i], r.normal[i]))
                 && (0..2).all(|i| close(p.half_size[i], r.half_size[i]));
             if !same {
-                return Err(PlanMismatch::Region(p.id));
+                return Err(PlanMismatch::Region(i));
             }
         }
         if !close(self.dt, task.trajectory.timing.dt) || self.steps.len() != task.trajectory.len() {
@@ -409,15 +427,16 @@ impl ContactPlan {
                 steps: timing.mode_steps,
             });
         }
-        let step = |step: usize, why: String| PlanMismatch::Step { step, why };
+        let step =
+            |step: usize, field: String, why: String| PlanMismatch::Step { step, field, why };
         self.contact_sequence()
             .check(task)
             .map_err(|e| PlanMismatch::Sequence(e.to_string()))?;
         for (t, s) in self.steps.iter().enumerate() {
             let regions = &self.sequence[t / self.mode_steps];
-            for (f, &region) in s.fingers.iter().zip(regions) {
-                if let Some(why) = finger_problem(task, f, region) {
-                    return Err(step(t, why));
+            for (k, (f, &region)) in s.fingers.iter().zip(regions).enumerate() {
+                if let Some((field, why)) = finger_problem(task, k, f, region) {
+                    return Err(step(t, field, why));
                 }
             }
             let want = &task.trajectory.steps[t].pose;
@@ -428,10 +447,8 @@ impl ContactPlan {
             let same = (position - want.translation.vector).norm() <= 1e-6
                 && rotation.angle_to(&want.rotation) <= 1e-6;
             if !(unit && same) {
-                return Err(step(
-                    t,
-                    "the desired pose is not this scenario's motion".into(),
-                ));
+                let why = "not this scenario's motion (or not a unit quaternion)".into();
+                return Err(step(t, "desired".into(), why));
             }
         }
         Ok(())

@@ -5,8 +5,8 @@ mod schema;
 mod suite;
 
 pub use schema::{
-    FingerBaseSpec, FingersSpec, GroundSpec, MotionSpec, ObjectSpec, RandomMotionSpec, RegionsSpec,
-    ScenarioFile, SegmentSpec,
+    FingerBaseSpec, FingersSpec, GroundSpec, MAX_STEPS, MotionSpec, ObjectSpec, RandomMotionSpec,
+    RegionsSpec, ScenarioFile, SegmentSpec,
 };
 pub use suite::Suite;
 

@@ -61,7 +61,31 @@ pub fn scene_mjcf(scene: &Scene, settings: &SimSettings) -> String {
     let _ = writeln!(m.s, "  </worldbody>");
     m.contacts();
     let _ = writeln!(m.s, "</mujoco>");
-    m.s
+    flush_subnormals(&m.s)
+}
+
+/// `xml` with every subnormal number in an attribute value written as 0: MuJoCo's parser
+/// refuses them (a range error of strtod), and they are zero for any physical purpose.
+fn flush_subnormals(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len());
+    for (k, piece) in xml.split('"').enumerate() {
+        if k > 0 {
+            out.push('"');
+        }
+        if k % 2 == 0 {
+            out.push_str(piece);
+            continue;
+        }
+        let words: Vec<&str> = piece
+            .split(' ')
+            .map(|w| match w.parse::<f64>() {
+                Ok(v) if v.is_subnormal() => "0",
+                _ => w,
+            })
+            .collect();
+        out.push_str(&words.join(" "));
+    }
+    out
 }
 
 impl Mjcf {
@@ -262,6 +286,15 @@ mod tests {
         assert!(
             doc.descendants()
                 .any(|n| n.attribute("name") == Some("f1_tip"))
+        );
+    }
+
+    #[test]
+    fn subnormal_numbers_are_written_as_zero_and_nothing_else_changes() {
+        let xml = "<a b=\"5e-324 1e-300 0.5\" name=\"f0_j2\" c=\"-2.2e-310\"/>";
+        assert_eq!(
+            flush_subnormals(xml),
+            "<a b=\"0 1e-300 0.5\" name=\"f0_j2\" c=\"0\"/>"
         );
     }
 }

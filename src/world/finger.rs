@@ -79,6 +79,14 @@ pub struct FingerPoints {
     pub tip: Point3<f64>,
 }
 
+impl FingerPoints {
+    /// Jacobian of the tip centre with respect to the joint angles [m/rad]: column i is
+    /// aᵢ × (p_tip − oᵢ) for joint axis aᵢ through oᵢ.
+    pub fn jacobian(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, c| self.axes[c].cross(&(self.tip - self.joints[c]))[r])
+    }
+}
+
 impl Finger {
     /// Builds a finger from a three-revolute-joint URDF chain ending in a tip link.
     /// `tip_radius` overrides the tip sphere of the model when given.
@@ -184,11 +192,9 @@ impl Finger {
         self.points(q).tip
     }
 
-    /// Jacobian of the tip centre with respect to the joint angles [m/rad]: column i is
-    /// aᵢ × (p_tip − oᵢ) for joint axis aᵢ through oᵢ.
+    /// Jacobian of the tip centre at posture `q` (see [`FingerPoints::jacobian`]).
     pub fn jacobian(&self, q: &JointAngles) -> Matrix3<f64> {
-        let p = self.points(q);
-        Matrix3::from_fn(|r, c| p.axes[c].cross(&(p.tip - p.joints[c]))[r])
+        self.points(q).jacobian()
     }
 
     /// Damped-least-squares IK of the tip centre toward `target`, starting from `start`
@@ -201,7 +207,16 @@ impl Finger {
         settings: &IkSettings,
     ) -> IkSolution {
         let default = self.clamp(&settings.default_posture);
-        let mut starts = vec![start.map_or(default, |s| self.clamp(s))];
+        let first = start.map_or(default, |s| self.clamp(s));
+        // No posture brings the tip nearer than this: the starts below need not be tried.
+        if self.beyond_reach(target) > settings.tolerance {
+            return IkSolution {
+                error: (target - self.tip(&first)).norm(),
+                q: first,
+                reached: false,
+            };
+        }
+        let mut starts = vec![first];
         if start.is_some() {
             starts.push(default);
         }
@@ -226,28 +241,42 @@ impl Finger {
         best.expect("at least one start")
     }
 
+    /// How much farther `target` is from the first joint than the tip can ever be: the tip
+    /// lies within the sum of the link offsets after that joint (0 when within reach).
+    fn beyond_reach(&self, target: &Point3<f64>) -> f64 {
+        let first_joint = (self.base * self.joint_origins[0]).translation.vector;
+        let reach = self.joint_origins[1].translation.vector.norm()
+            + self.joint_origins[2].translation.vector.norm()
+            + self.tip_offset.norm();
+        ((target.coords - first_joint).norm() - reach).max(0.0)
+    }
+
     /// Levenberg–Marquardt form of damped least squares: the damping starts at
     /// `settings.damping` and is halved after a step that lowers the error, quadrupled (and the
     /// step refused) after one that does not; limits are enforced by clamping every step.
     fn ik_from(&self, target: &Point3<f64>, mut q: JointAngles, s: &IkSettings) -> IkSolution {
         let posture = self.clamp(&s.default_posture);
-        let mut error = (target - self.tip(&q)).norm();
+        // The kinematics of q, kept until q changes (a refused step leaves it as it is).
+        let mut at = self.points(&q);
+        let mut error = (target - at.tip).norm();
         let mut damping = s.damping;
         for _ in 0..s.iterations {
             if error < 1e-10 {
                 break;
             }
-            let e = target - self.tip(&q);
-            let j = self.jacobian(&q);
+            let e = target - at.tip;
+            let j = at.jacobian();
             let jjt = j * j.transpose() + Matrix3::identity() * damping;
             let Some(inv) = jjt.try_inverse() else { break };
             let j_pinv = j.transpose() * inv;
             let null = Matrix3::identity() - j_pinv * j;
             let dq = j_pinv * e + null * (posture - q) * s.posture_gain;
             let candidate = self.clamp(&(q + dq));
-            let new_error = (target - self.tip(&candidate)).norm();
+            let next = self.points(&candidate);
+            let new_error = (target - next.tip).norm();
             if new_error < error {
                 q = candidate;
+                at = next;
                 error = new_error;
                 damping = (damping * 0.5).max(1e-12);
             } else {
@@ -329,6 +358,35 @@ impl Finger {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_posture_brings_the_tip_nearer_than_the_reach_bound() {
+        // Every posture of a fine grid over the joint ranges against targets near and far:
+        // the closest tip is never nearer than the bound says, and IK never claims better.
+        let f = finger();
+        let grid = |(lo, hi): (f64, f64)| (0..=24).map(move |i| lo + (hi - lo) * i as f64 / 24.0);
+        let [a, b, c] = f.limits();
+        let tips: Vec<Point3<f64>> = grid(a)
+            .flat_map(|x| grid(b).flat_map(move |y| grid(c).map(move |z| Vector3::new(x, y, z))))
+            .map(|q| f.tip(&q))
+            .collect();
+        for target in [
+            Point3::new(0.0, 0.0, 0.1),
+            Point3::new(0.3, 0.0, 0.32),
+            Point3::new(0.0, -0.5, 0.0),
+            Point3::new(2.0, 1.0, -1.0),
+        ] {
+            let nearest = tips
+                .iter()
+                .map(|t| (target - t).norm())
+                .fold(f64::MAX, f64::min);
+            let bound = f.beyond_reach(&target);
+            assert!(nearest >= bound - 1e-12, "{target}: {nearest} < {bound}");
+            let ik = f.ik(&target, None, &IkSettings::default());
+            assert!(ik.error >= bound - 1e-12);
+            assert_eq!(ik.reached, ik.error <= IkSettings::default().tolerance);
+        }
+    }
 
     fn finger() -> Finger {
         Finger::new(

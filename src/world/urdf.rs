@@ -233,10 +233,10 @@ fn parse_link(
         let mass = child(inertial, "mass")
             .ok_or_else(|| invalid(&what, "<inertial> without <mass>".into()))?;
         link.mass = number(mass, "value", &what, invalid)?;
-        if link.mass <= 0.0 {
+        if !(MIN_MASS..=MAX_MASS).contains(&link.mass) {
             return Err(invalid(
                 &what,
-                format!("mass {} must be positive", link.mass),
+                format!("mass {} is outside {MIN_MASS}..={MAX_MASS} kg", link.mass),
             ));
         }
         let i = child(inertial, "inertia")
@@ -245,8 +245,8 @@ fn parse_link(
         let (ixx, ixy, ixz) = (get("ixx")?, get("ixy")?, get("ixz")?);
         let (iyy, iyz, izz) = (get("iyy")?, get("iyz")?, get("izz")?);
         link.inertia = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
-        if link.inertia.symmetric_eigenvalues().min() <= 0.0 {
-            return Err(invalid(&what, "inertia must be positive definite".into()));
+        if let Some(why) = inertia_problem(&link.inertia) {
+            return Err(invalid(&what, format!("<inertia>: {why}")));
         }
     }
     for col in node.children().filter(|n| n.has_tag_name("collision")) {
@@ -311,24 +311,30 @@ fn parse_joint(
             let axis_node =
                 child(node, "axis").ok_or_else(|| invalid(&what, "missing <axis>".into()))?;
             let axis = vector(axis_node, "xyz", &what, invalid)?;
-            if axis.norm() < 1e-12 {
-                return Err(invalid(&what, "axis must be nonzero".into()));
+            if !(1e-6..=1e6).contains(&axis.norm()) {
+                return Err(invalid(
+                    &what,
+                    format!(
+                        "<axis> `xyz` = {:?}: its length must be in 1e-6..=1e6",
+                        [axis.x, axis.y, axis.z]
+                    ),
+                ));
             }
             let limit =
                 child(node, "limit").ok_or_else(|| invalid(&what, "missing <limit>".into()))?;
-            let lower = number(limit, "lower", &what, invalid)?;
-            let upper = number(limit, "upper", &what, invalid)?;
-            if lower > upper {
+            let lower = bounded(limit, "lower", MAX_ANGLE, &what, invalid)?;
+            let upper = bounded(limit, "upper", MAX_ANGLE, &what, invalid)?;
+            if lower >= upper {
                 return Err(invalid(
                     &what,
-                    format!("limit lower {lower} > upper {upper}"),
+                    format!("<limit> lower {lower} must be below upper {upper}"),
                 ));
             }
             let effort = number(limit, "effort", &what, invalid)?;
-            if effort < 0.0 {
+            if !(0.0..=MAX_EFFORT).contains(&effort) {
                 return Err(invalid(
                     &what,
-                    format!("effort {effort} must not be negative"),
+                    format!("effort {effort} is outside 0..={MAX_EFFORT} N·m"),
                 ));
             }
             (axis.normalize(), (lower, upper), effort)
@@ -372,7 +378,7 @@ fn number(
     Ok(v)
 }
 
-/// A finite number above zero (a size).
+/// A size: a finite number from [`MIN_LENGTH`] to [`MAX_LENGTH`].
 fn positive_number(
     node: roxmltree::Node,
     attr: &str,
@@ -380,14 +386,72 @@ fn positive_number(
     invalid: &dyn Fn(&str, String) -> ModelError,
 ) -> Result<f64, ModelError> {
     let v = number(node, attr, what, invalid)?;
-    if v <= 0.0 {
+    if !(MIN_LENGTH..=MAX_LENGTH).contains(&v) {
         let tag = node.tag_name().name();
         return Err(invalid(
             what,
-            format!("<{tag}> `{attr}` = {v} must be positive"),
+            format!("<{tag}> `{attr}` = {v} is outside {MIN_LENGTH}..={MAX_LENGTH} m"),
         ));
     }
     Ok(v)
+}
+
+/// A finite number of magnitude at most `max`.
+fn bounded(
+    node: roxmltree::Node,
+    attr: &str,
+    max: f64,
+    what: &str,
+    invalid: &dyn Fn(&str, String) -> ModelError,
+) -> Result<f64, ModelError> {
+    let v = number(node, attr, what, invalid)?;
+    if v.abs() > max {
+        let tag = node.tag_name().name();
+        return Err(invalid(
+            what,
+            format!("<{tag}> `{attr}` = {v} is outside ±{max}"),
+        ));
+    }
+    Ok(v)
+}
+
+/// Lightest and heaviest link [kg].
+const MIN_MASS: f64 = 1e-6;
+const MAX_MASS: f64 = 1e3;
+/// Smallest size [m].
+const MIN_LENGTH: f64 = 1e-5;
+/// Largest size, and largest offset of an origin along an axis [m].
+const MAX_LENGTH: f64 = 10.0;
+/// Largest joint limit and origin angle [rad].
+const MAX_ANGLE: f64 = 1e3;
+/// Largest joint effort [N·m].
+const MAX_EFFORT: f64 = 1e6;
+/// Largest principal moment of inertia [kg·m²].
+const MAX_INERTIA: f64 = 1e3;
+
+/// Why a link inertia cannot be a rigid body's: it must be positive definite, its principal
+/// moments at most [`MAX_INERTIA`] and each at most the sum of the other two (a body's mass
+/// distribution allows nothing else; MuJoCo refuses such links too).
+fn inertia_problem(inertia: &Matrix3<f64>) -> Option<String> {
+    let mut m = inertia.symmetric_eigenvalues();
+    m.as_mut_slice().sort_by(f64::total_cmp);
+    let (a, b, c) = (m[0], m[1], m[2]);
+    if a <= 0.0 {
+        return Some(format!(
+            "principal moments {a:e}, {b:e}, {c:e}: not positive definite"
+        ));
+    }
+    if c > MAX_INERTIA {
+        return Some(format!(
+            "principal moment {c:e} is above {MAX_INERTIA} kg·m²"
+        ));
+    }
+    if a + b < c * (1.0 - 1e-9) {
+        return Some(format!(
+            "principal moments {a:e} + {b:e} < {c:e}: no mass distribution has them"
+        ));
+    }
+    None
 }
 
 fn vector(
@@ -419,6 +483,17 @@ fn origin_of(
     };
     let xyz = vector(origin, "xyz", what, invalid)?;
     let rpy = vector(origin, "rpy", what, invalid)?;
+    for (attr, v, max) in [("xyz", xyz, MAX_LENGTH), ("rpy", rpy, MAX_ANGLE)] {
+        if v.amax() > max {
+            return Err(invalid(
+                what,
+                format!(
+                    "<origin> `{attr}` = {:?} is outside ±{max}",
+                    [v.x, v.y, v.z]
+                ),
+            ));
+        }
+    }
     Ok(Isometry3::from_parts(
         Translation3::from(xyz),
         UnitQuaternion::from_euler_angles(rpy.x, rpy.y, rpy.z),
@@ -465,12 +540,39 @@ mod tests {
 
     #[test]
     fn unphysical_sizes_inertias_and_efforts_are_refused() {
-        // Each was accepted before, and a negative cylinder panicked inside parry3d.
+        // Each was accepted before: a negative cylinder panicked inside parry3d, the others
+        // went on to MuJoCo's compiler (which refuses the inertia, the axis and the limits
+        // without naming the file) or to IK (an origin 1e308 away made infinite errors).
         let cases = [
-            ("radius=\"", "radius=\"-", "must be positive"),
-            ("length=\"", "length=\"-", "must be positive"),
-            ("ixx=\"", "ixx=\"-", "positive definite"),
-            ("effort=\"", "effort=\"-", "must not be negative"),
+            ("radius=\"", "radius=\"-", "outside 0.00001..=10 m"),
+            (
+                "length=\"0.16\"",
+                "length=\"5e-324\"",
+                "outside 0.00001..=10 m",
+            ),
+            ("ixx=\"", "ixx=\"-", "not positive definite"),
+            (
+                "izz=\"2.5e-6\"",
+                "izz=\"1e-4\"",
+                "no mass distribution has them",
+            ),
+            ("effort=\"", "effort=\"-", "outside 0..=1000000"),
+            ("xyz=\"0 1 0\"", "xyz=\"0 1e-9 0\"", "its length must be in"),
+            (
+                "lower=\"-1.5708\" upper=\"1.5708\"",
+                "lower=\"1.5708\" upper=\"1.5708\"",
+                "must be below upper",
+            ),
+            (
+                "<origin xyz=\"0 0 0\"",
+                "<origin xyz=\"-1e308 0 0\"",
+                "outside ±10",
+            ),
+            (
+                "<mass value=\"0.1\"",
+                "<mass value=\"1e6\"",
+                "outside 0.000001..=1000 kg",
+            ),
         ];
         for (from, to, says) in cases {
             let err = builtin_with(from, to).expect_err(to).to_string();
