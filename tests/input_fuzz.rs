@@ -1,5 +1,5 @@
 //! Input fuzzing, bounded for CI: the fixed corpus (the cases of issue 20) and
-//! `DEXPLAN_FUZZ_CASES` (default 40) mutated inputs of every file format dexplan reads, each
+//! `DEXPLAN_FUZZ_CASES` (default 200) mutated inputs of every file format dexplan reads, each
 //! refused with an error naming the file and the field or line, or accepted with finite
 //! results; never a panic. The full campaign is `cargo run --example fuzz` (reports/fuzz.md).
 
@@ -14,7 +14,7 @@ fn no_input_panics_or_is_silently_accepted() {
     let cases: u64 = std::env::var("DEXPLAN_FUZZ_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(40);
+        .unwrap_or(200);
     let dir = std::env::temp_dir().join(format!("dexplan-fuzz-test-{}", std::process::id()));
     harness::quiet_in_cases();
     let fuzzer = Fuzzer::new(&dir);

@@ -76,6 +76,28 @@ impl Format {
         FORMATS.into_iter().find(|f| f.name() == name)
     }
 
+    /// What an input of this format goes through (the command it stands for).
+    pub fn what(self) -> &'static str {
+        match self {
+            Format::Scenario => "loaded, inspected, built on every backend (`inspect`, `run`)",
+            Format::Suite => "loaded (`suite`)",
+            Format::Sequences => {
+                "every line checked, then each scored by the ADMM on S (`evaluate --sequences`)"
+            }
+            Format::Plan => {
+                "loaded and checked step by step against S (`execute`, before simulating)"
+            }
+            Format::Urdf => {
+                "named by S's `[fingers] model`: loaded, inspected, built on every backend"
+            }
+            Format::Model => {
+                "loaded, checked against a composite task, one guided search evaluation (`--model`)"
+            }
+            Format::Results => "read for resuming (`suite`)",
+            Format::Dataset => "loaded and trained on for one epoch of a small net (`train`)",
+        }
+    }
+
     /// The file a case of this format is written to.
     fn file_name(self) -> &'static str {
         match self {

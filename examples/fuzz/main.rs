@@ -235,9 +235,10 @@ fn report(tallies: &[(Format, Tally)], cases: u64, wall_s: f64) -> String {
         .and_then(|l| l.split(':').nth(1).map(|m| m.trim().to_string()))
         .unwrap_or_else(|| "unknown CPU".into());
     let _ = writeln!(s, "# Input fuzzing\n");
+    let date = jiff::Zoned::now().strftime("%Y-%m-%d");
     let _ = writeln!(
         s,
-        "{cases} mutated inputs per format after the fixed corpus (the cases of issue 20), on \
+        "Measured on {date}: {cases} mutated inputs per format after the fixed corpus (the cases of issue 20), on \
          {cpu} ({} cores), {:.0} s. Regenerate: `cargo run --features mujoco --example fuzz -- \
          --cases {cases} --report reports/fuzz.md`. One case again: `… --example fuzz -- \
          --format NAME --case K`.\n",
@@ -252,6 +253,23 @@ fn report(tallies: &[(Format, Tally)], cases: u64, wall_s: f64) -> String {
          the file or without a field or line. CRASH (an aborted allocation under a 4 GiB \
          address-space limit) and HANG (a case over 60 s) would have ended the run: it \
          finished, so both are 0.\n"
+    );
+    let _ = writeln!(
+        s,
+        "What each input goes through (in one process, as the command would):\n"
+    );
+    for (f, _) in tallies {
+        let _ = writeln!(s, "- {}: {}", f.name(), f.what());
+    }
+    let _ = writeln!(
+        s,
+        "\nEach case is a seed file (the shipped scenarios, suite and finger; a plan of S, a suite's \
+         results, a small collected dataset and a model trained on it, all made at the start) \
+         with one to three mutations: a value replaced by an extreme (0, −1, 5e-324, 1e308, \
+         2⁶³−1, …), scaled or retyped, a string emptied or lengthened, an array emptied, cut or \
+         grown by 200, a key removed or added, a line repeated, dropped or swapped, a number \
+         replaced by nan/inf/1e999, the text cut, a range deleted or repeated, a character \
+         inserted.\n"
     );
     let _ = writeln!(
         s,

@@ -219,7 +219,7 @@ impl Dataset {
         let seed = self.settings.seed;
         self.tasks.iter().flat_map(move |t| {
             t.samples.iter().map(move |sample| MotionSample {
-                motion: seed + t.index as u64,
+                motion: seed.wrapping_add(t.index as u64),
                 sample,
             })
         })
@@ -391,7 +391,7 @@ pub fn collect_task(
     index: usize,
     guide: &dyn PolicyValue,
 ) -> Result<TaskRecord, LearnError> {
-    let seed = settings.seed + index as u64;
+    let seed = settings.seed.wrapping_add(index as u64);
     let problem = composite_task(&settings.scenario, settings.segments, seed)?;
     let task = &problem.task;
     let space = ActionSpace::new(task.fingers.len(), task.regions.len());

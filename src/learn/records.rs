@@ -15,7 +15,7 @@ use std::path::PathBuf;
 pub struct CollectSettings {
     /// The base scenario (only its motion is replaced).
     pub scenario: PathBuf,
-    /// Number of tasks; task i uses the motion seed `seed + i`.
+    /// Number of tasks; task i uses the motion seed `seed + i` (wrapping past 2⁶⁴ − 1).
     pub tasks: usize,
     /// SC segments per task (2 gives the paper's T = 96).
     pub segments: usize,
