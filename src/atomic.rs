@@ -1,6 +1,7 @@
 //! Whole-file writes that cannot tear: the contents go to a temporary file beside the target,
 //! are flushed to disk, and replace the target by one rename, so an interrupted write (a kill,
-//! a full disk, a crash) leaves the old file or the new one, never part of either.
+//! a full disk, a crash) leaves the old file or the new one, never part of either. Files made by
+//! other writers (recordings, plots) are written to [`temp_beside`] and then [`publish`]ed.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -8,20 +9,38 @@ use std::path::{Path, PathBuf};
 /// Writes `contents` to `path` atomically (see the module doc). On failure the target is as it
 /// was and the temporary file is removed.
 pub fn write(path: &Path, contents: impl AsRef<[u8]>) -> std::io::Result<()> {
-    let temp = temp_path(path);
-    let result = write_synced(&temp, contents.as_ref()).and_then(|()| std::fs::rename(&temp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
+    let temp = temp_beside(path);
+    match write_synced(&temp, contents.as_ref()) {
+        Ok(()) => publish(&temp, path),
+        Err(e) => {
+            let _ = std::fs::remove_file(&temp);
+            Err(e)
+        }
     }
-    result
 }
 
-/// `dir/.name.tmp-PID` beside `path`: the same file system, so the rename is atomic.
-fn temp_path(path: &Path) -> PathBuf {
+/// `dir/.name.tmp-PID.ext` beside `path` (the same file system, so the rename is atomic; the
+/// same extension, for writers that choose the format by it).
+pub fn temp_beside(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    let ext = path
+        .extension()
+        .map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
+    path.with_file_name(format!(".{name}.tmp-{}{ext}", std::process::id()))
+}
+
+/// Flushes the finished file `temp` to disk and renames it over `path`; on failure `temp` is
+/// removed and `path` is as it was.
+pub fn publish(temp: &Path, path: &Path) -> std::io::Result<()> {
+    let result = std::fs::File::open(temp)
+        .and_then(|f| f.sync_all())
+        .and_then(|()| std::fs::rename(temp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(temp);
+    }
+    result
 }
 
 /// Creates `path` with `contents` and waits until they are on disk.

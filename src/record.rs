@@ -37,6 +37,14 @@ pub enum RecordError {
         /// The SDK's error.
         error: SinkFlushError,
     },
+    /// The finished recording could not be moved into place.
+    #[error("{file}: cannot write the recording: {source}")]
+    Publish {
+        /// The file.
+        file: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
 }
 
 /// Force arrows are drawn this long per newton [m/N].
@@ -66,7 +74,10 @@ fn transform(pose: &Isometry3<f64>) -> rerun::Transform3D {
 /// A recording being written to an `.rrd` file.
 pub struct Recorder {
     rec: rerun::RecordingStream,
+    /// The recording's file, in place once [`Recorder::finish`] succeeded.
     file: PathBuf,
+    /// Where the stream writes until then.
+    temp: PathBuf,
     /// The first logging error; reported by [`Recorder::finish`].
     error: Option<RecordingStreamError>,
     fingers: Vec<Finger>,
@@ -74,11 +85,13 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Opens `path` and logs the static scene of `task` (ground, object and ghost geometry,
-    /// finger bases).
+    /// Opens a recording to become `path` and logs the static scene of `task` (ground, object
+    /// and ghost geometry, finger bases). The stream goes to a temporary file beside `path`
+    /// that [`Recorder::finish`] renames, so `path` never holds a cut-off recording.
     pub fn create(path: &Path, task: &Task) -> Result<Self, RecordError> {
+        let temp = crate::atomic::temp_beside(path);
         let rec = rerun::RecordingStreamBuilder::new("dexplan")
-            .save(path)
+            .save(&temp)
             .map_err(|error| RecordError::Open {
                 file: path.to_path_buf(),
                 error,
@@ -86,6 +99,7 @@ impl Recorder {
         let mut r = Self {
             rec,
             file: path.to_path_buf(),
+            temp,
             error: None,
             fingers: task.fingers.clone(),
             plan: None,
@@ -195,7 +209,7 @@ impl Recorder {
         self.check(res);
     }
 
-    /// Flushes and closes the file.
+    /// Flushes and closes the recording and moves it into place.
     pub fn finish(self) -> Result<PathBuf, RecordError> {
         if let Some(error) = self.error {
             return Err(RecordError::Log {
@@ -209,6 +223,11 @@ impl Recorder {
                 file: self.file.clone(),
                 error,
             })?;
+        drop(self.rec);
+        crate::atomic::publish(&self.temp, &self.file).map_err(|source| RecordError::Publish {
+            file: self.file.clone(),
+            source,
+        })?;
         Ok(self.file)
     }
 

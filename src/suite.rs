@@ -151,9 +151,14 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// The format tag of the results lines this version writes and reads.
+pub const RESULTS_FORMAT: &str = "dexplan.results/1";
+
 /// A line of `results.jsonl`: a task's result and the inputs it was made from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResultLine {
+    /// [`RESULTS_FORMAT`].
+    pub format: String,
     /// The result.
     #[serde(flatten)]
     pub result: TaskResult,
@@ -385,11 +390,19 @@ pub fn read_results(path: &Path) -> Result<EarlierResults, RunError> {
         .lines()
         .enumerate()
         .map(|(i, line)| {
-            serde_json::from_str(line).map_err(|e| RunError::Results {
+            let bad = |reason: String| RunError::Results {
                 file: path.to_path_buf(),
                 line: i + 1,
-                reason: e.to_string(),
-            })
+                reason,
+            };
+            let read: ResultLine = serde_json::from_str(line).map_err(|e| bad(e.to_string()))?;
+            match read.format == RESULTS_FORMAT {
+                true => Ok(read),
+                false => Err(bad(format!(
+                    "format `{}`, this dexplan reads `{RESULTS_FORMAT}`",
+                    read.format
+                ))),
+            }
         })
         .collect::<Result<_, _>>()?;
     Ok(EarlierResults { lines, torn })
@@ -493,6 +506,7 @@ pub fn run_suite(
         match result {
             Ok(r) => {
                 let line = ResultLine {
+                    format: RESULTS_FORMAT.into(),
                     result: r,
                     inputs: inputs[i].clone(),
                 };

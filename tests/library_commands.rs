@@ -146,6 +146,17 @@ fn a_suite_writes_its_results_and_resumes_them() {
         assert!(dir.join("out").join(file).is_file(), "{file}");
     }
     assert!(dir.join("baseline.json").is_file());
+    let temporaries = std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with('.')
+        })
+        .count();
+    assert_eq!(temporaries, 0, "plots and summary renamed into place");
     // Again: both are read back, none is planned again.
     let mut resumed = 0;
     let second = suite(&command, &mut |e| {

@@ -48,6 +48,13 @@ fn run_and_plan_recordings_verify_with_the_rerun_command() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Each recording is written beside its file and renamed when finished: nothing else is left.
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["plan.rrd", "run.rrd"]);
     for file in [&run_rrd, &plan_rrd] {
         let v = Command::new(rerun())
             .args(["rrd", "verify"])

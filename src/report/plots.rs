@@ -86,15 +86,36 @@ fn draw(
         file: file.to_path_buf(),
         message: e.to_string(),
     };
+    // Drawn to a temporary file beside `file` and renamed: a kill never leaves half a plot.
+    let temp = crate::atomic::temp_beside(file);
+    let drawn = paint(&temp, size, panels, names, cols).map_err(|e| err(&e));
+    match drawn {
+        Ok(()) => crate::atomic::publish(&temp, file).map_err(|e| err(&e))?,
+        Err(e) => {
+            let _ = std::fs::remove_file(&temp);
+            return Err(e);
+        }
+    }
+    Ok(file.to_path_buf())
+}
+
+/// Paints the figure into the PNG file `file`.
+fn paint(
+    file: &Path,
+    size: (u32, u32),
+    panels: &[Panel],
+    names: &[String],
+    cols: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::new(file, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE)?;
     let rows = panels.len().div_ceil(cols);
     let areas = root.split_evenly((rows, cols));
     for (p, area) in panels.iter().zip(&areas) {
-        bars(area, p.title, names, &p.values, p.color).map_err(|e| err(&e))?;
+        bars(area, p.title, names, &p.values, p.color)?;
     }
-    root.present().map_err(|e| err(&e))?;
-    Ok(file.to_path_buf())
+    root.present()?;
+    Ok(())
 }
 
 /// Part `i` of an error pair; a missing one draws as no bar.
