@@ -7,11 +7,10 @@ use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::PolicyValue;
 use crate::pool;
 use crate::record::{RecordError, Recorder};
-use crate::scenario::{Scenario, ScenarioError, ScenarioFile};
+use crate::scenario::{Inputs, Scenario, ScenarioError};
 use crate::sim::execute::{Execution, ExecutionInputs, execute};
 use crate::sim::{Backend, Scene, SimError};
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -101,54 +100,6 @@ pub struct TaskResult {
     pub realtime_factor: f64,
     /// The recording, if one was written.
     pub recording: Option<PathBuf>,
-}
-
-/// What a suite result was made from besides the code and the backend, as SHA-256 digests: an
-/// earlier result is resumed only when its inputs are the current run's.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Inputs {
-    /// The scenario file's bytes, then those of the finger model it names (if any).
-    pub scenario: String,
-    /// The guiding model file's bytes (none: the untrained search).
-    pub model: Option<String>,
-}
-
-impl Inputs {
-    /// The inputs of `scenario` run with the model file whose bytes are `model`. A scenario
-    /// that cannot be read gets the digest of nothing (it fails when it is run).
-    pub fn of(scenario: &Path, model: Option<&[u8]>) -> Self {
-        let mut hash = Sha256::new();
-        hash.update(std::fs::read(scenario).unwrap_or_default());
-        let finger_model = ScenarioFile::read(scenario)
-            .ok()
-            .and_then(|f| f.fingers.model)
-            .map(|rel| scenario.parent().unwrap_or(Path::new(".")).join(rel));
-        if let Some(file) = finger_model {
-            hash.update(b"\0finger model\0");
-            hash.update(std::fs::read(file).unwrap_or_default());
-        }
-        Self {
-            scenario: hex(&hash.finalize()),
-            model: model.map(|bytes| hex(&Sha256::digest(bytes))),
-        }
-    }
-
-    /// How `earlier` differs from these inputs, in words (none when it does not).
-    fn changed(&self, earlier: &Inputs) -> Option<&'static str> {
-        if self.scenario != earlier.scenario {
-            return Some("another version of its scenario file or finger model");
-        }
-        match (&earlier.model, &self.model) {
-            (a, b) if a == b => None,
-            (None, _) => Some("the untrained search (no --model)"),
-            (_, None) => Some("a --model file (now none is given)"),
-            _ => Some("another --model file"),
-        }
-    }
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// The format tag of the results lines this version writes and reads.
@@ -469,17 +420,14 @@ pub fn run_suite(
         source,
     })?;
     let results_file = options.out.join("results.jsonl");
-    let model = match &options.model {
-        Some(file) => Some(std::fs::read(file).map_err(|source| RunError::Io {
-            file: file.clone(),
-            source,
-        })?),
-        None => None,
-    };
-    let inputs: Vec<Inputs> = scenarios
+    let inputs = scenarios
         .iter()
-        .map(|s| Inputs::of(s, model.as_deref()))
-        .collect();
+        .map(|s| Inputs::of(s, options.model.as_deref()))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|source| RunError::Io {
+            file: options.model.clone().unwrap_or_default(),
+            source,
+        })?;
     let earlier = read_results(&results_file)?;
     if earlier.torn {
         on_event(&SuiteEvent::TornLine(results_file.clone()));

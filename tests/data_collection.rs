@@ -112,3 +112,33 @@ fn a_collection_grows_and_survives_a_cut_off_line() {
         .to_string();
     assert!(e.contains("seed"), "{e}");
 }
+
+#[test]
+fn a_collection_from_other_scenario_bytes_is_refused_and_a_bad_last_line_is_named() {
+    // The same settings (paths included) but the base scenario edited in place.
+    let base = temp("base.toml");
+    let text = std::fs::read_to_string(common::repo(dexplan::learn::tasks::BASE_SCENARIO)).unwrap();
+    std::fs::write(&base, &text).unwrap();
+    let s = |tasks| CollectSettings {
+        scenario: base.clone(),
+        ..settings(tasks)
+    };
+    let path = temp("edited.jsonl");
+    collect(&s(1), &path, 1, true, &mut |_| {}).unwrap();
+    std::fs::write(&base, format!("{text}\n# edited\n")).unwrap();
+    let e = collect(&s(2), &path, 1, false, &mut |_| panic!("nothing collected"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("edited.jsonl: line 1"), "{e}");
+    assert!(e.contains("another version of its scenario file"), "{e}");
+    // A complete last line that is not a task is an error, not a write cut off.
+    std::fs::write(&base, &text).unwrap();
+    let mut data = std::fs::read_to_string(&path).unwrap();
+    data.push_str("{\"index\":1}\n");
+    std::fs::write(&path, &data).unwrap();
+    let e = Dataset::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("edited.jsonl: line 3: a complete line that is not a task"),
+        "{e}"
+    );
+}

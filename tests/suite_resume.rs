@@ -144,7 +144,7 @@ fn a_result_made_from_other_inputs_is_refused_and_fresh_starts_again() {
         .unwrap();
     c.model = Some(model);
     let err = suite(&c, &mut |_| {}).unwrap_err().to_string();
-    assert!(err.contains("the untrained search (no --model)"), "{err}");
+    assert!(err.contains("the untrained search (no model)"), "{err}");
 
     // --fresh: the old results are gone and the task is run again, once.
     c.model = None;

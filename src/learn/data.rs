@@ -19,6 +19,7 @@ use crate::plan::mcts::{Exploration, MctsSettings, NodeRecord, Search, SearchOut
 use crate::plan::modes::Mode;
 use crate::plan::policy::{PolicyValue, Uniform, intermediate_goal};
 use crate::pool;
+use crate::scenario::Inputs;
 use crate::scenario::MAX_STEPS;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeSet, HashMap};
@@ -179,6 +180,9 @@ impl Sample {
 struct Header {
     format: String,
     settings: CollectSettings,
+    /// Digests of the base scenario and the model file (absent in files of earlier versions).
+    #[serde(default)]
+    inputs: Option<Inputs>,
 }
 
 /// A dataset read back: its settings and the tasks in index order.
@@ -434,9 +438,12 @@ impl<'p> Appender<'p> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| LearnError::io(dir, e))?;
         }
+        let inputs = Inputs::of(&settings.scenario, settings.model.as_deref())
+            .map_err(|e| LearnError::io(settings.model.as_deref().unwrap_or(Path::new("")), e))?;
         let header = Header {
             format: DATA_FORMAT.into(),
             settings: settings.clone(),
+            inputs: Some(inputs),
         };
         if path.exists() && !fresh {
             return Self::resume(path, &header);
@@ -466,6 +473,17 @@ impl<'p> Appender<'p> {
                 reason: DataFault::OtherSettings,
             });
         }
+        let changed = match (&old.header.inputs, &header.inputs) {
+            (Some(then), Some(now)) => now.changed(then),
+            _ => Some("inputs it did not record (an earlier dexplan)"),
+        };
+        if let Some(changed) = changed {
+            return Err(LearnError::Data {
+                file: path.to_path_buf(),
+                line: 1,
+                reason: DataFault::OtherInputs(changed),
+            });
+        }
         if old.header.settings.tasks != header.settings.tasks {
             // Rewrite the header so the file says how many tasks it was asked for.
             rewrite_header(path, header)?;
@@ -482,11 +500,12 @@ impl<'p> Appender<'p> {
         Ok(Self { path, file, have })
     }
 
-    /// Writes one task's line and flushes it.
+    /// Writes one task's line in one write and flushes it to disk.
     fn append(&mut self, record: &TaskRecord) -> Result<(), LearnError> {
         let line = serde_json::to_string(record).expect("a task record serialises");
-        writeln!(self.file, "{line}")
-            .and_then(|_| self.file.flush())
+        self.file
+            .write_all(format!("{line}\n").as_bytes())
+            .and_then(|_| self.file.sync_data())
             .map_err(|e| LearnError::io(self.path, e))
     }
 }

@@ -81,6 +81,9 @@ pub enum DataFault {
         /// The format this version reads.
         reads: &'static str,
     },
+    /// A collection resumed from other base scenario or model bytes than the file's.
+    #[error("collected with {0}; pass --fresh to start over")]
+    OtherInputs(&'static str),
     /// A collection resumed with other settings than the file's.
     #[error("collected with other settings; pass --fresh to start over")]
     OtherSettings,

@@ -1,9 +1,12 @@
 //! Scenario files: the TOML schema of a task, its defaults (SPEC §1, §6), validation with errors
-//! that name the file and the field, and suite files that list scenarios.
+//! that name the file and the field, suite files that list scenarios, and the digests of a
+//! scenario's files that resumed results are keyed on.
 
+mod inputs;
 mod schema;
 mod suite;
 
+pub use inputs::Inputs;
 pub use schema::{
     FingerBaseSpec, FingersSpec, GroundSpec, MAX_STEPS, MotionSpec, ObjectSpec, RandomMotionSpec,
     RegionsSpec, ScenarioFile, SegmentSpec,
