@@ -3,12 +3,13 @@
 //! proved by open-loop execution in physics simulation. See `README.md` and `shared/SPEC.md`.
 //!
 //! Modules depend downwards only: `world` → `motion` → `task` → `dynamics` → `plan` → `sim`
-//! → `scenario`, `record` → `suite`, `learn` → `experiment` → `report` (and the command line
+//! → `scenario`, `record` → `suite` → `campaign`, `learn` → `experiment` → `report` (and the command line
 //! in `src/cli/` over all of them). `settings`, `pool` and `atomic` are helpers any layer may
 //! use.
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod campaign;
 pub mod commands;
 pub mod dynamics;
 pub mod experiment;

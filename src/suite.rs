@@ -88,10 +88,10 @@ pub struct TaskResult {
     pub plan_error: Option<[f64; 2]>,
     /// The simulated final pose error [cm, deg] (none when nothing was executed).
     pub sim_error: Option<[f64; 2]>,
-    /// The object ended 2 cm below its goal height.
+    /// The object ended more than `[sim] drop_m` below its goal height.
     pub dropped: bool,
-    /// The object ended 30° off its goal orientation.
-    pub knocked_over: bool,
+    /// The object's up axis ended tilted more than `[sim] tipped_deg` from the goal's.
+    pub tipped: bool,
     /// RMS fingertip tracking error [m] (none when nothing was executed).
     pub tracking_rms_m: Option<f64>,
     /// Wall time of the kept execution [s].
@@ -103,7 +103,7 @@ pub struct TaskResult {
 }
 
 /// The format tag of the results lines this version writes and reads.
-pub const RESULTS_FORMAT: &str = "dexplan.results/1";
+pub const RESULTS_FORMAT: &str = "dexplan.results/2";
 
 /// A line of `results.jsonl`: a task's result and the inputs it was made from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -126,6 +126,8 @@ pub struct RunOutput {
     pub plan: Option<ContactPlan>,
     /// The execution (if there was a plan).
     pub execution: Option<Execution>,
+    /// The simulated error of the first plan executed [cm, deg] (none when nothing was).
+    pub first_sim_error: Option<[f64; 2]>,
 }
 
 /// Plans a scenario with `policy` and proves the plans in simulation: each feasible plan the search
@@ -141,6 +143,22 @@ pub fn run_scenario(
     backend: Backend,
     record: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
+    run_in_world(scenario, None, path, policy, backend, record)
+}
+
+/// [`run_scenario`] with the world apart from the belief (a campaign's planner–simulator
+/// mismatch): the plans are proved in the planner's own simulation of `scenario`, what it
+/// believes, and the kept plan, and the first, then run once in `world` (the same task with
+/// the simulated world's own parameters), open-loop as on a robot; that run is the result.
+/// With no `world`, the proof is the result.
+pub fn run_in_world(
+    scenario: &Scenario,
+    world: Option<&Scenario>,
+    path: &Path,
+    policy: &dyn PolicyValue,
+    backend: Backend,
+    record: Option<&Path>,
+) -> Result<RunOutput, RunError> {
     let problem = &scenario.problem;
     let mut search = Search::new(problem, policy, problem.settings().mcts.clone());
     let mut proof = prove_plans(&mut search, scenario, backend)?;
@@ -148,13 +166,24 @@ pub fn run_scenario(
     if let (None, Some(plan)) = (&proof.kept, &outcome.plan) {
         let execution = execute_plan(scenario, plan, backend, None)?;
         proof.executed += 1;
+        proof.first = Some((plan.clone(), error_of(&execution)));
         proof.kept = Some(Kept {
             plan: plan.clone(),
             execution,
         });
     }
+    let target = world.unwrap_or(scenario);
+    if let (Some(world), Some(kept)) = (world, proof.kept.as_mut()) {
+        kept.execution = execute_plan(world, &kept.plan, backend, None)?;
+        if let Some((first, error)) = proof.first.as_mut() {
+            *error = match *first == kept.plan {
+                true => error_of(&kept.execution),
+                false => error_of(&execute_plan(world, first, backend, None)?),
+            };
+        }
+    }
     let recording = match (record, &proof.kept) {
-        (Some(file), Some(kept)) => Some(record_kept(scenario, &kept.plan, backend, file)?),
+        (Some(file), Some(kept)) => Some(record_kept(target, &kept.plan, backend, file)?),
         _ => None,
     };
     let (plan, execution) = match proof.kept {
@@ -176,7 +205,13 @@ pub fn run_scenario(
         result,
         plan,
         execution,
+        first_sim_error: proof.first.map(|(_, e)| e),
     })
+}
+
+/// An execution's final error [cm, deg].
+fn error_of(e: &Execution) -> [f64; 2] {
+    [e.error_cm, e.error_deg]
 }
 
 /// What a result line is made from.
@@ -198,10 +233,11 @@ struct Kept {
     execution: Execution,
 }
 
-/// The plans executed so far and the best of them.
+/// The plans executed so far, the best of them, and the first one with its error.
 struct Proof {
     kept: Option<Kept>,
     executed: usize,
+    first: Option<(ContactPlan, [f64; 2])>,
 }
 
 /// The execution ended within the scenario's acceptance.
@@ -219,12 +255,16 @@ fn prove_plans(
     let mut proof = Proof {
         kept: None,
         executed: 0,
+        first: None,
     };
     while proof.executed < scenario.sim.max_plans {
         let Some(plan) = search.next_feasible() else {
             break;
         };
         let execution = execute_plan(scenario, &plan, backend, None)?;
+        if proof.first.is_none() {
+            proof.first = Some((plan.clone(), error_of(&execution)));
+        }
         proof.executed += 1;
         let ok = accepted(scenario, &execution);
         let better = proof
@@ -274,7 +314,7 @@ impl TaskResult {
                 .map(|p| [p.evaluation.error_cm, p.evaluation.error_deg]),
             sim_error: execution.map(|e| [e.error_cm, e.error_deg]),
             dropped: execution.is_some_and(|e| e.dropped),
-            knocked_over: execution.is_some_and(|e| e.knocked_over),
+            tipped: execution.is_some_and(|e| e.tipped),
             tracking_rms_m: execution.map(|e| e.tracking_rms_m),
             sim_time_s: execution.map_or(0.0, |e| e.wall_time_s),
             realtime_factor: execution.map_or(0.0, |e| e.realtime_factor),

@@ -2,6 +2,7 @@
 //! turns its arguments into the typed options of a [`dexplan::commands`] function and prints
 //! what it returns.
 
+mod campaign;
 mod learning;
 mod planning;
 mod simulation;
@@ -51,6 +52,13 @@ enum Command {
     /// Trains the value classifier and the policy-value network on a dataset and writes the
     /// model file, printing each epoch's losses and accuracy.
     Train(learning::TrainArgs),
+    /// Runs a campaign: variants of a base task or suite drawn from the campaign file's
+    /// distributions (over the task and, apart, over the simulated world), each planned and
+    /// executed; one JSON line per variant as it finishes, then the report with success rates
+    /// and their 95 % Wilson intervals, plots and the worst variants' recordings.
+    Campaign(campaign::CampaignArgs),
+    /// Joins the output folders of a campaign's shards into one lines file and one report.
+    Merge(campaign::MergeArgs),
     /// Runs paper Table I: random SC composites of several lengths planned by the untrained and
     /// the learned search; writes the report with the paper's numbers beside.
     Table1(tables::Table1Args),
@@ -71,6 +79,8 @@ impl Cli {
             Command::Collect(a) => a.run(),
             Command::Train(a) => a.run(),
             Command::Table1(a) => a.run(),
+            Command::Campaign(a) => a.run(),
+            Command::Merge(a) => a.run(),
         }
     }
 }

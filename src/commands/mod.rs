@@ -2,6 +2,7 @@
 //! another Rust program can run it; `src/cli/` only parses arguments into these options and
 //! prints the results (each result type's `Display` is the text the command prints).
 
+pub mod campaign;
 pub mod learning;
 pub mod planning;
 pub mod simulation;
@@ -89,6 +90,9 @@ pub enum CommandError {
     /// The regression baseline could not be written.
     #[error(transparent)]
     Baseline(#[from] BaselineError),
+    /// A campaign's lines file was refused or could not be written.
+    #[error(transparent)]
+    Campaign(Box<crate::campaign::run::CampaignError>),
     /// An output file could not be written or removed.
     #[error("{file}: cannot write: {source}")]
     Write {

@@ -59,11 +59,7 @@ impl fmt::Display for TaskResult {
             self.backend,
             in_units(self.sim_error),
             if self.dropped { ", dropped" } else { "" },
-            if self.knocked_over {
-                ", knocked over"
-            } else {
-                ""
-            },
+            if self.tipped { ", tipped over" } else { "" },
             if self.accepted { "" } else { " (not accepted)" }
         )
     }
@@ -163,7 +159,7 @@ impl fmt::Display for ExecuteReport {
             e.error_cm,
             e.error_deg,
             if e.dropped { ", dropped" } else { "" },
-            if e.knocked_over { ", knocked over" } else { "" },
+            if e.tipped { ", tipped over" } else { "" },
             e.tracking_rms_m * 1e3,
             e.wall_time_s,
             e.realtime_factor

@@ -67,14 +67,14 @@ fn bars<DB: DrawingBackend>(
 }
 
 /// One bar chart of a figure.
-struct Panel {
-    title: &'static str,
-    values: Vec<f64>,
-    color: RGBColor,
+pub(crate) struct Panel {
+    pub title: String,
+    pub values: Vec<f64>,
+    pub color: RGBColor,
 }
 
-/// A figure of `panels` in `cols` columns, one bar per task, written to `file`.
-fn draw(
+/// A figure of `panels` in `cols` columns, one bar per name, written to `file`.
+pub(crate) fn draw(
     file: &Path,
     size: (u32, u32),
     panels: &[Panel],
@@ -112,7 +112,7 @@ fn paint(
     let rows = panels.len().div_ceil(cols);
     let areas = root.split_evenly((rows, cols));
     for (p, area) in panels.iter().zip(&areas) {
-        bars(area, p.title, names, &p.values, p.color)?;
+        bars(area, &p.title, names, &p.values, p.color)?;
     }
     root.present()?;
     Ok(())
@@ -130,8 +130,8 @@ pub fn suite_plots(results: &[TaskResult], dir: &Path) -> Result<Vec<PathBuf>, P
     let blue = RGBColor(60, 120, 220);
     let orange = RGBColor(230, 130, 40);
     let green = RGBColor(60, 170, 90);
-    let panel = |title, values, color| Panel {
-        title,
+    let panel = |title: &str, values, color| Panel {
+        title: title.to_string(),
         values,
         color,
     };

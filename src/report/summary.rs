@@ -17,7 +17,7 @@ pub fn suite_markdown(name: &str, results: &[TaskResult], wall_s: f64, command: 
     let _ = writeln!(s, "Wall time of this run: {wall_s:.1} s\n");
     let _ = writeln!(
         s,
-        "| task | backend | search | evals | plan time [s] | plan error [cm, °] | sim error [cm, °] | dropped | knocked over | tracking RMS [mm] | × real time |"
+        "| task | backend | search | evals | plan time [s] | plan error [cm, °] | sim error [cm, °] | dropped | tipped over | tracking RMS [mm] | × real time |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for r in results {
@@ -32,7 +32,7 @@ pub fn suite_markdown(name: &str, results: &[TaskResult], wall_s: f64, command: 
             error_pair(r.plan_error),
             error_pair(r.sim_error),
             if r.dropped { "yes" } else { "no" },
-            if r.knocked_over { "yes" } else { "no" },
+            if r.tipped { "yes" } else { "no" },
             r.tracking_rms_m
                 .map_or_else(|| "–".to_string(), |m| format!("{:.1}", m * 1e3)),
             r.realtime_factor

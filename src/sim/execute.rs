@@ -11,7 +11,7 @@
 //! sweep through it. The scene settles for `settle_s` before the plan's time 0.
 
 use super::impedance::{self, TipReference};
-use super::{ObjectState, SimContact, SimSettings, Simulator};
+use super::{ContactBody, ObjectState, SimContact, SimSettings, Simulator};
 use crate::dynamics::PoseError;
 use crate::plan::plan_file::{ContactPlan, PlanDesired};
 use crate::world::{Finger, IkSettings, JointAngles};
@@ -393,6 +393,13 @@ impl FingerSchedule {
         }
     }
 
+    /// Whether the plan has this finger touching the object at time t.
+    fn touching(&self, t: f64) -> bool {
+        self.phases
+            .iter()
+            .any(|p| t >= p.start && t < p.end && matches!(p.phase, Phase::Contact { .. }))
+    }
+
     /// The reference at time t.
     fn reference(&self, ctx: &Context, t: f64) -> TipReference {
         let Some(timed) = self.phases.iter().find(|p| t >= p.start && t < p.end) else {
@@ -503,8 +510,22 @@ pub struct Execution {
     pub tracking_max_m: f64,
     /// The object ended more than `[sim] drop_m` below its desired height.
     pub dropped: bool,
-    /// The object ended more than `[sim] knocked_over_deg` from its desired orientation.
-    pub knocked_over: bool,
+    /// The object's up axis ended tilted more than `[sim] tipped_deg` from the goal's.
+    pub tipped: bool,
+    /// The angle between the object's final up axis and the goal's [deg].
+    pub tilt_deg: f64,
+    /// How much of the way from the start pose to the goal the object went, in D:
+    /// 1 − D(final, goal) / D(start, goal) (1 when the goal is the start; below 0 when it ended
+    /// farther from the goal than it began).
+    pub progress: f64,
+    /// Share of the looks at fingers the plan has touching the object (every 10 steps) where
+    /// the finger did not touch it.
+    pub contact_lost: f64,
+    /// Share of those looks where a joint torque was at its effort limit.
+    pub saturated: f64,
+    /// Largest distance between a touching tip and its planned contact point, both in the
+    /// object's frame [m] (a finger that slid over or off the object).
+    pub contact_drift_m: f64,
     /// Simulation steps run.
     pub sim_steps: usize,
     /// Simulated time [s] (settling included).
@@ -585,9 +606,34 @@ struct Executor<'a> {
     /// Each finger's joint torques for the next step [N·m].
     torques: Vec<Vector3<f64>>,
     tracking: Tracking,
+    contacts: ContactWatch,
     error_over_time: Vec<ErrorSample>,
     /// The next plan step whose error is due.
     next_plan_step: usize,
+}
+
+/// Sim steps between two looks at how the planned contacts are going.
+const WATCH_EVERY: usize = 10;
+
+/// How the planned contacts went, looked at every [`WATCH_EVERY`] steps of each finger whose
+/// plan has it touching the object.
+#[derive(Debug, Default)]
+struct ContactWatch {
+    /// Looks taken.
+    looks: usize,
+    /// Looks where the finger did not touch the object.
+    missing: usize,
+    /// Looks where a joint torque was at its effort limit.
+    saturated: usize,
+    /// Largest distance between the tip and its planned contact point, both in the object's
+    /// frame (the planned one at the desired pose, the tip at the simulated pose) [m].
+    drift_max: f64,
+}
+
+impl ContactWatch {
+    fn share(&self, n: usize) -> f64 {
+        n as f64 / self.looks.max(1) as f64
+    }
 }
 
 impl<'a> Executor<'a> {
@@ -614,6 +660,7 @@ impl<'a> Executor<'a> {
             samples: vec![idle; fingers.len()],
             torques: vec![Vector3::zeros(); fingers.len()],
             tracking: Tracking::default(),
+            contacts: ContactWatch::default(),
             error_over_time: Vec::new(),
             next_plan_step: 0,
         }
@@ -649,6 +696,31 @@ impl<'a> Executor<'a> {
                 q: js.q,
                 tip,
             };
+        }
+    }
+
+    /// Looks at each finger the plan has touching the object at time t: in contact, at its
+    /// effort limits, how far from its planned point on the object.
+    fn watch(&mut self, sim: &dyn Simulator, t: f64) {
+        let touching: Vec<usize> = (0..self.fingers.len())
+            .filter(|&c| self.schedules[c].touching(t))
+            .collect();
+        if touching.is_empty() {
+            return;
+        }
+        let contacts = sim.contacts();
+        let (actual, desired) = (sim.object().pose, self.ctx.motion.at(t).pose);
+        for c in touching {
+            let w = &mut self.contacts;
+            w.looks += 1;
+            let touches = contacts.iter().any(|k| k.with == ContactBody::Finger(c));
+            w.missing += !touches as usize;
+            let limits = self.fingers[c].effort_limits();
+            w.saturated += (0..3).any(|i| self.torques[c][i].abs() >= limits[i]) as usize;
+            let sample = &self.samples[c];
+            let planned = desired.inverse_transform_point(&sample.reference.position);
+            let tip = actual.inverse_transform_point(&sample.tip);
+            w.drift_max = w.drift_max.max((planned - tip).norm());
         }
     }
 
@@ -689,6 +761,14 @@ impl<'a> Executor<'a> {
         let final_pose = sim.object().pose;
         let goal = self.ctx.motion.final_pose();
         let final_error = PoseError::between(&final_pose, &goal, self.beta);
+        let up = |pose: &nalgebra::Isometry3<f64>| pose.rotation * nalgebra::Vector3::z();
+        let tilt_deg = up(&final_pose).angle(&up(&goal)).to_degrees();
+        let start = self.ctx.motion.at(0.0).pose;
+        let to_go = PoseError::between(&start, &goal, self.beta).distance;
+        let progress = match to_go > 1e-9 {
+            true => 1.0 - final_error.distance / to_go,
+            false => 1.0,
+        };
         let wall = started.elapsed().as_secs_f64();
         let sim_time = clock.steps as f64 * clock.dt;
         Execution {
@@ -700,7 +780,12 @@ impl<'a> Executor<'a> {
             tracking_rms_m: self.tracking.rms(),
             tracking_max_m: self.tracking.max,
             dropped: final_pose.translation.vector.z < goal.translation.vector.z - settings.drop_m,
-            knocked_over: final_error.deg() > settings.knocked_over_deg,
+            tipped: tilt_deg > settings.tipped_deg,
+            tilt_deg,
+            progress,
+            contact_lost: self.contacts.share(self.contacts.missing),
+            saturated: self.contacts.share(self.contacts.saturated),
+            contact_drift_m: self.contacts.drift_max,
             sim_steps: clock.steps,
             sim_time_s: sim_time,
             wall_time_s: wall,
@@ -727,6 +812,9 @@ pub fn execute(
         sim.step();
         let t_after = t + clock.dt;
         run.record_plan_step(sim, t_after);
+        if i % WATCH_EVERY == 0 {
+            run.watch(sim, t_after);
+        }
         if clock.samples(i) {
             run.observe(sim, observer, t_after);
         }

@@ -178,9 +178,10 @@ pub struct SimSettings {
     /// An execution reports the object dropped when it ends more than this below its desired
     /// final height [m] (default 0.02).
     pub drop_m: f64,
-    /// An execution reports the object knocked over when it ends more than this angle from
-    /// its desired final orientation [deg] (default 30).
-    pub knocked_over_deg: f64,
+    /// An execution reports the object tipped over when its up axis ends tilted more than
+    /// this from the goal's up axis [deg] (default 30; a turn about the vertical is no tip).
+    #[serde(alias = "knocked_over_deg")]
+    pub tipped_deg: f64,
 }
 
 impl Default for SimSettings {
@@ -199,7 +200,7 @@ impl Default for SimSettings {
             accept_deg: 10.0,
             max_plans: 8,
             drop_m: 0.02,
-            knocked_over_deg: 30.0,
+            tipped_deg: 30.0,
         }
     }
 }
@@ -233,9 +234,9 @@ impl SimSettings {
         at_least_one("max_plans", self.max_plans)?;
         positive("drop_m", self.drop_m)?;
         require(
-            "knocked_over_deg",
-            self.knocked_over_deg,
-            self.knocked_over_deg > 0.0 && self.knocked_over_deg <= 180.0,
+            "tipped_deg",
+            self.tipped_deg,
+            self.tipped_deg > 0.0 && self.tipped_deg <= 180.0,
             "must be in (0, 180] deg",
         )
     }
@@ -269,12 +270,9 @@ mod tests {
         };
         assert_eq!(no_drop.validate().unwrap_err().field, "drop_m");
         let past_upside_down = SimSettings {
-            knocked_over_deg: 190.0,
+            tipped_deg: 190.0,
             ..SimSettings::default()
         };
-        assert_eq!(
-            past_upside_down.validate().unwrap_err().field,
-            "knocked_over_deg"
-        );
+        assert_eq!(past_upside_down.validate().unwrap_err().field, "tipped_deg");
     }
 }

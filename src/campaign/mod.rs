@@ -1,0 +1,368 @@
+//! Campaigns: many variants of a base task or suite, drawn from distributions over the task
+//! (mass, size, friction, goals, start yaw, finger bases) and, apart, over the simulated
+//! world's own parameters, so the planner can believe μ = 0.8 while the simulation has 0.7.
+//! Variant i is drawn from the campaign seed and i alone; running variants is in [`run`].
+
+pub mod run;
+
+use crate::motion::Goal;
+use crate::scenario::{Scenario, ScenarioError, ScenarioFile, Suite, read_toml};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A value drawn for each variant: uniform in `[lo, hi]`, or one of `{ values = [...] }`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Draw {
+    /// Uniform in [lo, hi].
+    Range([f64; 2]),
+    /// One of the listed values, each as likely.
+    List {
+        /// The values.
+        values: Vec<f64>,
+    },
+}
+
+impl Draw {
+    fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
+        match self {
+            Draw::Range([lo, hi]) if lo == hi => *lo,
+            Draw::Range([lo, hi]) => rng.gen_range(*lo..*hi),
+            Draw::List { values } => values[rng.gen_range(0..values.len())],
+        }
+    }
+
+    /// Every value the draw can give is finite and passes `ok`; at least one value.
+    fn check(&self, ok: impl Fn(f64) -> bool) -> Result<(), String> {
+        let values: Vec<f64> = match self {
+            Draw::Range([lo, hi]) if lo > hi => return Err(format!("range [{lo}, {hi}] is empty")),
+            Draw::Range(r) => r.to_vec(),
+            Draw::List { values } if values.is_empty() => return Err("lists no value".into()),
+            Draw::List { values } => values.clone(),
+        };
+        match values.iter().find(|v| !(v.is_finite() && ok(**v))) {
+            Some(v) => Err(format!("{v} is outside the range allowed")),
+            None => Ok(()),
+        }
+    }
+}
+
+/// `[task]`: what the planner is told, varied per variant (each optional).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskVariation {
+    /// Object mass [kg].
+    pub mass_kg: Option<Draw>,
+    /// Factor on the object's sides and the regions' half sizes.
+    pub size_scale: Option<Draw>,
+    /// Finger–object friction μ.
+    pub mu: Option<Draw>,
+    /// Object–ground friction μₑ.
+    pub mu_ground: Option<Draw>,
+    /// Factor on every segment's offset and rotation (their Table II values when not given).
+    pub goal_scale: Option<Draw>,
+    /// The object's start yaw about z [deg].
+    pub start_yaw_deg: Option<Draw>,
+    /// Shift of each finger base along x and along y, drawn per base and axis [m].
+    pub base_shift_m: Option<Draw>,
+}
+
+/// `[world]`: the simulated world's own parameters, which the planner never sees.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldVariation {
+    /// Factor on the finger–object friction of the simulation.
+    pub mu_factor: Option<Draw>,
+    /// Factor on the object–ground friction of the simulation.
+    pub mu_ground_factor: Option<Draw>,
+    /// Factor on the simulated object's mass (and inertia).
+    pub mass_factor: Option<Draw>,
+    /// Rapier's contact softness [Hz] (`[sim] contact_hz`).
+    pub contact_hz: Option<Draw>,
+}
+
+/// A campaign file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CampaignFile {
+    name: Option<String>,
+    /// A scenario or a suite file, relative to the campaign file.
+    base: PathBuf,
+    /// Variants per base scenario.
+    count: usize,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    task: TaskVariation,
+    #[serde(default)]
+    world: WorldVariation,
+}
+
+/// A validated campaign.
+#[derive(Debug, Clone)]
+pub struct Campaign {
+    /// The campaign file.
+    pub file: PathBuf,
+    /// Its name (the file stem unless given).
+    pub name: String,
+    /// The base scenarios (one, or a suite's).
+    pub bases: Vec<PathBuf>,
+    /// Variants per base scenario.
+    pub count: usize,
+    /// The seed of every draw.
+    pub seed: u64,
+    /// What the planner is told.
+    pub task: TaskVariation,
+    /// What the simulated world has besides.
+    pub world: WorldVariation,
+}
+
+/// One variant: its draws, the scenario the planner sees and the one the simulation runs.
+#[derive(Debug, Clone)]
+pub struct Variant {
+    /// Its index in the campaign.
+    pub index: usize,
+    /// Its base scenario.
+    pub base: PathBuf,
+    /// The value drawn for every varied parameter, by name (`task.mass_kg`, `world.mu_factor`).
+    pub params: BTreeMap<String, f64>,
+    /// What the planner plans with.
+    pub believed: Scenario,
+    /// What the simulation executes in.
+    pub world: Scenario,
+}
+
+/// Most variants a campaign may have.
+const MAX_VARIANTS: usize = 1_000_000;
+
+impl Campaign {
+    /// Reads and validates a campaign file; errors name the file and the field.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let raw: CampaignFile = read_toml(path)?;
+        let invalid = |field: &str, why: String| ScenarioError::invalid(path, field, why);
+        let base = path.parent().unwrap_or(Path::new(".")).join(&raw.base);
+        let bases = match Suite::load_if_suite(&base)? {
+            Some(suite) => suite.scenarios,
+            None => vec![base],
+        };
+        if raw.count == 0 || raw.count.saturating_mul(bases.len()) > MAX_VARIANTS {
+            return Err(invalid(
+                "count",
+                format!("must be 1..={MAX_VARIANTS} in all"),
+            ));
+        }
+        check_variation(&raw.task, &raw.world).map_err(|(f, why)| invalid(f, why))?;
+        Ok(Self {
+            file: path.to_path_buf(),
+            name: raw.name.unwrap_or_else(|| {
+                path.file_stem()
+                    .map_or("campaign".into(), |s| s.to_string_lossy().into_owned())
+            }),
+            bases,
+            count: raw.count,
+            seed: raw.seed,
+            task: raw.task,
+            world: raw.world,
+        })
+    }
+
+    /// Variants in the campaign: `count` per base scenario.
+    pub fn len(&self) -> usize {
+        self.count * self.bases.len()
+    }
+
+    /// Whether the campaign has no variant (never: `count` is at least 1).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Variant `index`: base scenario `index / count`, its draws from the seed and the index.
+    pub fn variant(&self, index: usize) -> Result<Variant, ScenarioError> {
+        let base = self.bases[(index / self.count).min(self.bases.len() - 1)].clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            self.seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        let mut params = BTreeMap::new();
+        let mut draw = |name: &str, d: &Option<Draw>| {
+            d.as_ref().map(|d| {
+                let v = d.sample(&mut rng);
+                params.insert(name.to_string(), v);
+                v
+            })
+        };
+        let t = &self.task;
+        let (mass, size, mu, mu_ground, goal, yaw) = (
+            draw("task.mass_kg", &t.mass_kg),
+            draw("task.size_scale", &t.size_scale),
+            draw("task.mu", &t.mu),
+            draw("task.mu_ground", &t.mu_ground),
+            draw("task.goal_scale", &t.goal_scale),
+            draw("task.start_yaw_deg", &t.start_yaw_deg),
+        );
+        let mut file = ScenarioFile::read(&base)?;
+        let shifts: Vec<[Option<f64>; 2]> = (0..file.fingers.base.len())
+            .map(|c| {
+                [
+                    draw(&format!("task.base_shift_x_m[{c}]"), &t.base_shift_m),
+                    draw(&format!("task.base_shift_y_m[{c}]"), &t.base_shift_m),
+                ]
+            })
+            .collect();
+        let w = &self.world;
+        let (mu_f, mu_ground_f, mass_f, hz) = (
+            draw("world.mu_factor", &w.mu_factor),
+            draw("world.mu_ground_factor", &w.mu_ground_factor),
+            draw("world.mass_factor", &w.mass_factor),
+            draw("world.contact_hz", &w.contact_hz),
+        );
+        let o = &mut file.object;
+        if let Some(m) = mass {
+            o.mass_kg = m;
+        }
+        if let Some(s) = size {
+            o.size_m = o.size_m.map(|x| x * s);
+            file.regions.half_size_m = file.regions.half_size_m.map(|x| x * s);
+        }
+        o.mu = mu.unwrap_or(o.mu);
+        file.ground.mu = mu_ground.unwrap_or(file.ground.mu);
+        if let Some(yaw) = yaw {
+            o.start_rotation_deg[2] += yaw;
+        }
+        if let Some(k) = goal {
+            scale_goals(&mut file, k);
+        }
+        for (b, shift) in file.fingers.base.iter_mut().zip(&shifts) {
+            b.position_m[0] += shift[0].unwrap_or(0.0);
+            b.position_m[1] += shift[1].unwrap_or(0.0);
+        }
+        file.name = Some(format!(
+            "{}#{index}",
+            file.name.clone().unwrap_or_else(|| stem(&base))
+        ));
+        let believed = file.clone().into_scenario(&base)?;
+        let o = &mut file.object;
+        o.mu *= mu_f.unwrap_or(1.0);
+        o.mass_kg *= mass_f.unwrap_or(1.0);
+        if let (Some(f), Some(i)) = (mass_f, o.inertia_kgm2.as_mut()) {
+            *i = i.map(|row| row.map(|x| x * f));
+        }
+        file.ground.mu *= mu_ground_f.unwrap_or(1.0);
+        file.sim.contact_hz = hz.unwrap_or(file.sim.contact_hz);
+        let world = file.into_scenario(&base)?;
+        Ok(Variant {
+            index,
+            base,
+            params,
+            believed,
+            world,
+        })
+    }
+}
+
+/// Multiplies every segment's offset and rotation by `k` (P's offset follows its pivot).
+fn scale_goals(file: &mut ScenarioFile, k: f64) {
+    for seg in &mut file.motion.segment {
+        let table2 = Goal::table2(seg.primitive);
+        let offset = seg.offset_m.or(table2.offset.map(|v| [v.x, v.y, v.z]));
+        seg.offset_m = offset.map(|v| v.map(|x| x * k));
+        let r = table2.rotation.map(f64::to_degrees);
+        let rotation = seg.rotation_deg.unwrap_or([r.x, r.y, r.z]);
+        seg.rotation_deg = Some(rotation.map(|x| x * k));
+    }
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map_or("task".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// A varied parameter's name, its draw and the values dexplan accepts for it.
+type Check<'a> = (&'static str, &'a Option<Draw>, fn(f64) -> bool);
+
+/// Every draw within what dexplan accepts for its parameter; on failure the field and why.
+fn check_variation(t: &TaskVariation, w: &WorldVariation) -> Result<(), (&'static str, String)> {
+    let checks: [Check; 11] = [
+        ("task.mass_kg", &t.mass_kg, |v| (1e-3..=1e3).contains(&v)),
+        ("task.size_scale", &t.size_scale, |v| {
+            (0.1..=10.0).contains(&v)
+        }),
+        ("task.mu", &t.mu, |v| (0.0..=10.0).contains(&v)),
+        ("task.mu_ground", &t.mu_ground, |v| {
+            (0.0..=10.0).contains(&v)
+        }),
+        ("task.goal_scale", &t.goal_scale, |v| {
+            (-10.0..=10.0).contains(&v)
+        }),
+        ("task.start_yaw_deg", &t.start_yaw_deg, |v| v.abs() <= 360.0),
+        ("task.base_shift_m", &t.base_shift_m, |v| v.abs() <= 0.5),
+        ("world.mu_factor", &w.mu_factor, |v| {
+            (0.0..=10.0).contains(&v)
+        }),
+        ("world.mu_ground_factor", &w.mu_ground_factor, |v| {
+            (0.0..=10.0).contains(&v)
+        }),
+        ("world.mass_factor", &w.mass_factor, |v| {
+            (0.01..=100.0).contains(&v)
+        }),
+        ("world.contact_hz", &w.contact_hz, |v| {
+            (1.0..=1e5).contains(&v)
+        }),
+    ];
+    for (field, draw, ok) in checks {
+        if let Some(d) = draw {
+            d.check(ok).map_err(|why| (field, why))?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table2() -> Campaign {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/campaigns/table2.toml");
+        Campaign::load(&file).expect("the shipped campaign loads")
+    }
+
+    #[test]
+    fn a_variant_is_reproduced_by_its_index_alone() {
+        let c = table2();
+        let (a, b, other) = (
+            c.variant(7).unwrap(),
+            c.variant(7).unwrap(),
+            c.variant(8).unwrap(),
+        );
+        assert_eq!(a.params, b.params);
+        assert_ne!(a.params, other.params);
+        assert_eq!(a.believed.task().object.mass, b.believed.task().object.mass);
+        // Base scenario index / count: 200 of each primitive, in suite order.
+        assert!(c.variant(199).unwrap().base.ends_with("S.toml"));
+        assert!(c.variant(200).unwrap().base.ends_with("SC.toml"));
+        assert!(c.variant(999).unwrap().base.ends_with("P.toml"));
+    }
+
+    #[test]
+    fn draws_stay_in_their_ranges_and_reach_the_scenarios() {
+        let c = table2();
+        for i in (0..c.len()).step_by(37) {
+            let v = c.variant(i).unwrap();
+            let p = |name: &str| v.params[name];
+            let (believed, world) = (v.believed.task(), v.world.task());
+            assert!((0.25..=1.0).contains(&p("task.mass_kg")));
+            assert!((0.8..=1.2).contains(&p("world.mu_factor")));
+            assert_eq!(believed.object.mass, p("task.mass_kg"));
+            assert!((believed.object.size.x - 0.1 * p("task.size_scale")).abs() < 1e-12);
+            assert_eq!(believed.object.mu, p("task.mu"));
+            assert_eq!(believed.ground.mu, p("task.mu_ground"));
+            // The world differs from the belief only by the world factors.
+            let mu = believed.object.mu * p("world.mu_factor");
+            assert!((world.object.mu - mu).abs() < 1e-12);
+            assert_eq!(world.object.mass, believed.object.mass);
+            assert_eq!(world.trajectory.len(), believed.trajectory.len());
+        }
+    }
+}
