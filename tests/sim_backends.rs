@@ -100,9 +100,9 @@ fn free_space_target(backend: Backend) {
         let tip = f.tip(&sim.finger(c).q);
         let e = (tip - targets[c]).norm();
         println!("{backend:?} finger {c}: tracking error {:.2} mm", e * 1e3);
-        // With exact gravity compensation the only steady error is what P = 100 N/m leaves
+        // With exact gravity compensation the only steady error is what P (300 N/m) leaves
         // against unmodelled effects (the multibody's joint-limit and contact softness):
-        // 2 mm allows 0.2 N of them.
+        // 2 mm allows 0.6 N of them.
         assert!(e < 2e-3, "{backend:?} finger {c}: {e} m");
     }
 }

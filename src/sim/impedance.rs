@@ -9,17 +9,17 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Gains {
-    /// Stiffness P [N/m] (default 100).
+    /// Stiffness P [N/m] (default 300; SPEC §6 has 100, see the README's "Campaigns").
     pub stiffness: f64,
-    /// Damping D [N·s/m] (default 5).
+    /// Damping D [N·s/m] (default 8.7: SPEC §6's damping ratio, D/√P = 0.5, at P = 300).
     pub damping: f64,
 }
 
 impl Default for Gains {
     fn default() -> Self {
         Self {
-            stiffness: 100.0,
-            damping: 5.0,
+            stiffness: 300.0,
+            damping: 8.7,
         }
     }
 }
@@ -72,6 +72,12 @@ mod tests {
     use nalgebra::Isometry3;
     use std::path::Path;
 
+    /// SPEC §6's gains, which the hand computation below uses.
+    const SPEC_GAINS: Gains = Gains {
+        stiffness: 100.0,
+        damping: 5.0,
+    };
+
     #[test]
     fn torque_matches_a_hand_computation_at_full_stretch() {
         // At q = 0 the finger hangs straight down; by hand (see the closing note of the
@@ -88,7 +94,7 @@ mod tests {
         };
         let tau = torques(
             &finger,
-            &Gains::default(),
+            &SPEC_GAINS,
             &q,
             &Vector3::zeros(),
             &reference,
@@ -100,7 +106,7 @@ mod tests {
         let qd = Vector3::new(0.0, 1.0, 0.0);
         let tau = torques(
             &finger,
-            &Gains::default(),
+            &SPEC_GAINS,
             &q,
             &qd,
             &TipReference::still(tip),
