@@ -125,6 +125,23 @@ fn some_sequence(r: &ModeRules, chosen: &mut Vec<Mode>) -> bool {
     false
 }
 
+/// The longest legal prefix a depth-first search through `legal` reaches, each (step, mode)
+/// visited once.
+fn longest_prefix(r: &ModeRules, chosen: &mut Vec<Mode>, seen: &mut Vec<(usize, Mode)>) -> usize {
+    let mut best = chosen.len();
+    for a in r.legal(chosen) {
+        let key = (chosen.len(), r.modes[a].clone());
+        if seen.contains(&key) {
+            continue;
+        }
+        seen.push(key);
+        chosen.push(r.modes[a].clone());
+        best = best.max(longest_prefix(r, chosen, seen));
+        chosen.pop();
+    }
+    best
+}
+
 #[test]
 fn a_task_without_a_complete_sequence_is_recognised() {
     // The primitives have sequences; some long random composites wander out of reach (motion
@@ -146,7 +163,38 @@ fn a_task_without_a_complete_sequence_is_recognised() {
         let fast = r.has_complete_sequence();
         let name = &problem.task.name;
         assert_eq!(fast, some_sequence(&r, &mut Vec::new()), "{name}");
+        // Where there is none, the dead end is the first step the longest legal prefix
+        // does not reach.
+        let end = r.dead_end();
+        assert_eq!(end.is_none(), fast, "{name}");
+        if let Some(end) = end {
+            let longest = longest_prefix(&r, &mut Vec::new(), &mut Vec::new());
+            assert_eq!(end.step, longest, "{name}");
+            let why = r.explain(&end, problem.reachability());
+            assert!(
+                why.starts_with(&format!("planning step {longest}:")),
+                "{why}"
+            );
+        }
         seen[fast as usize] = true;
     }
     assert_eq!(seen, [true, true], "both cases occur");
+}
+
+#[test]
+fn a_turn_beyond_reach_is_explained() {
+    // R turned 135° instead of 90°: part way through the turn the regions the fingers hold
+    // leave their reach, and a finger may not change regions while the object moves.
+    let text = std::fs::read_to_string(common::repo("scenarios/primitives/R.toml")).unwrap();
+    let text = text.replace("primitive = \"R\"", "primitive = \"R\"\nrotation_deg = [0, 0, 135]");
+    let path = common::scenario_file("turn135", &text);
+    let problem = Scenario::load(&path).unwrap().problem;
+    let r = rules(&problem);
+    let end = r.dead_end().expect("no complete sequence");
+    let why = r.explain(&end, problem.reachability());
+    assert!(end.any_allowed, "{why}");
+    assert!(!r.is_static[end.step], "{why}");
+    assert_eq!(end.step, longest_prefix(&r, &mut Vec::new(), &mut Vec::new()));
+    let expected = format!("follows one possible at step {}", end.step - 1);
+    assert!(why.contains(&expected), "{why}");
 }

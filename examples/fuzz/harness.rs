@@ -4,6 +4,7 @@
 //! classified. Used by `examples/fuzz/main.rs` (the full campaign) and `tests/input_fuzz.rs`
 //! (a bounded number of cases in CI).
 
+use dexplan::campaign::Campaign;
 use dexplan::commands::planning::{EvaluateManyOptions, evaluate_many};
 use dexplan::commands::simulation::load_plan;
 use dexplan::inspect::InspectReport;
@@ -42,10 +43,12 @@ pub enum Format {
     Results,
     /// A dataset (JSON lines, `train`).
     Dataset,
+    /// A campaign file (TOML, `campaign`).
+    Campaign,
 }
 
 /// Every format, in report order.
-pub const FORMATS: [Format; 8] = [
+pub const FORMATS: [Format; 9] = [
     Format::Scenario,
     Format::Suite,
     Format::Sequences,
@@ -54,6 +57,7 @@ pub const FORMATS: [Format; 8] = [
     Format::Model,
     Format::Results,
     Format::Dataset,
+    Format::Campaign,
 ];
 
 impl Format {
@@ -68,6 +72,7 @@ impl Format {
             Format::Model => "model",
             Format::Results => "results",
             Format::Dataset => "dataset",
+            Format::Campaign => "campaign",
         }
     }
 
@@ -95,6 +100,10 @@ impl Format {
             }
             Format::Results => "read for resuming (`suite`)",
             Format::Dataset => "loaded and trained on for one epoch of a small net (`train`)",
+            Format::Campaign => {
+                "loaded, its first and last variants drawn and built (`campaign`; a variant \
+                 that cannot be built is a line of its own, not an error)"
+            }
         }
     }
 
@@ -109,6 +118,7 @@ impl Format {
             Format::Model => "model.json",
             Format::Results => "results.jsonl",
             Format::Dataset => "data.jsonl",
+            Format::Campaign => "campaign.toml",
         }
     }
 }
@@ -195,6 +205,20 @@ impl Fuzzer {
         let (data, model) = learning_seeds(dir);
         seeds.push((Format::Dataset, data));
         seeds.push((Format::Model, model));
+        let suite = repo("scenarios/primitives/suite.toml");
+        seeds.push((
+            Format::Campaign,
+            read(&repo("scenarios/campaigns/table2.toml"))
+                .replace("../primitives/suite.toml", &suite.to_string_lossy()),
+        ));
+        seeds.push((
+            Format::Campaign,
+            format!(
+                "base = {s:?}\ncount = 3\n[task]\nstart_yaw_deg = {{ values = [0, 45] }}\n\
+                 base_shift_m = [-0.01, 0.01]\n[world]\nmass_factor = [0.9, 1.1]\n\
+                 mu_ground_factor = [0.8, 1.2]\ncontact_hz = [50, 200]\n"
+            ),
+        ));
         let composite = composite_task(&repo(BASE_SCENARIO), 1, 0).expect("a composite task");
         Self {
             dir: dir.to_path_buf(),
@@ -301,6 +325,17 @@ impl Fuzzer {
                 Ok(format!("{:?}", outcome.status))
             }
             Format::Results => read_results(file).map(|r| format!("{r:?}")).map_err(text),
+            Format::Campaign => {
+                let c = Campaign::load(file).map_err(text)?;
+                let drawn: Vec<String> = [0, c.len() - 1]
+                    .iter()
+                    .map(|&i| match c.variant(i) {
+                        Ok(v) => format!("{:?}", v.params),
+                        Err(e) => format!("variant {i} cannot be built: {e}"),
+                    })
+                    .collect();
+                Ok(drawn.join("; "))
+            }
             Format::Dataset => {
                 let data = Dataset::load(file).map_err(text)?;
                 let model = train(&[data], &small_training(), &mut |_| {}).map_err(text)?;
@@ -566,7 +601,7 @@ fn mutate(format: Format, text: &str, rng: &mut ChaCha8Rng) -> String {
         return mutate_text(text, rng);
     }
     match format {
-        Format::Scenario | Format::Suite => toml::from_str::<toml::Value>(text)
+        Format::Scenario | Format::Suite | Format::Campaign => toml::from_str::<toml::Value>(text)
             .ok()
             .and_then(|t| serde_json::to_value(t).ok())
             .and_then(|mut v| {

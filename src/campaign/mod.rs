@@ -144,9 +144,10 @@ impl Campaign {
         let raw: CampaignFile = read_toml(path)?;
         let invalid = |field: &str, why: String| ScenarioError::invalid(path, field, why);
         let base = path.parent().unwrap_or(Path::new(".")).join(&raw.base);
-        let bases = match Suite::load_if_suite(&base)? {
-            Some(suite) => suite.scenarios,
-            None => vec![base],
+        let bases = match Suite::load_if_suite(&base) {
+            Ok(Some(suite)) => suite.scenarios,
+            Ok(None) => vec![base],
+            Err(e) => return Err(invalid("base", e.to_string())),
         };
         if raw.count == 0 || raw.count.saturating_mul(bases.len()) > MAX_VARIANTS {
             return Err(invalid(

@@ -3,7 +3,9 @@
 //! same), and split into shards by index for many processes or machines.
 
 use super::{Campaign, Variant};
+use crate::plan::Problem;
 use crate::plan::mcts::SearchStatus;
+use crate::plan::modes::ModeRules;
 use crate::plan::policy::PolicyValue;
 use crate::pool;
 use crate::scenario::Inputs;
@@ -25,7 +27,8 @@ pub enum Outcome {
     /// The variant's scenario could not be built, planned or simulated (the reason is in
     /// `why`).
     Invalid,
-    /// No sequence the search rules allow reaches the end of the motion.
+    /// No sequence the search rules allow reaches the end of the motion (`why` says where
+    /// and why).
     NoLegalSequence,
     /// The search found no feasible plan (its best plan was executed once).
     NoFeasiblePlan,
@@ -241,8 +244,14 @@ const SLID_M: f64 = 0.02;
 pub fn line_of(v: &Variant, out: &RunOutput, key: &str) -> VariantLine {
     let r = &out.result;
     let e = out.execution.as_ref();
-    let outcome = match (r.status, r.feasible_plans, e) {
-        (SearchStatus::NoLegalSequence, 0, _) => Outcome::NoLegalSequence,
+    // A search that ran out of legal sequences either had none (a dead end of the mode rules)
+    // or evaluated every one and found none feasible.
+    let dead_end = match r.status {
+        SearchStatus::NoLegalSequence => no_legal_sequence(&v.believed.problem),
+        _ => None,
+    };
+    let outcome = match (&dead_end, r.feasible_plans, e) {
+        (Some(_), 0, _) => Outcome::NoLegalSequence,
         (_, 0, _) | (_, _, None) => Outcome::NoFeasiblePlan,
         (_, _, Some(_)) if r.accepted => Outcome::Ok,
         (_, _, Some(e)) if e.tipped => Outcome::Tipped,
@@ -260,13 +269,20 @@ pub fn line_of(v: &Variant, out: &RunOutput, key: &str) -> VariantLine {
         base: v.base.clone(),
         params: v.params.clone(),
         outcome,
-        why: None,
+        why: dead_end,
         result: Some(r.clone()),
         first_sim_error: out.first_sim_error,
         tilt_deg: e.map(|e| e.tilt_deg),
         progress: e.map(|e| e.progress),
         contact: e.map(|e| [e.contact_lost, e.saturated, e.contact_drift_m]),
     }
+}
+
+/// Why a problem has no legal sequence, where the mode rules tell.
+fn no_legal_sequence(problem: &Problem) -> Option<String> {
+    let reach = problem.reachability();
+    let rules = ModeRules::new(&problem.task, reach);
+    rules.dead_end().map(|end| rules.explain(&end, reach))
 }
 
 /// Why a campaign run stopped.

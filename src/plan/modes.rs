@@ -50,6 +50,16 @@ pub struct ModeRules {
     pub min_unsupported_contacts: usize,
 }
 
+/// The first planning step that no legal sequence gets past.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DeadEnd {
+    /// The planning step (0-based).
+    pub step: usize,
+    /// Whether some mode passed the step's own rules (reachability, contact counts), so only
+    /// the switching rules rule it out.
+    pub any_allowed: bool,
+}
+
 /// Finger contacts required while the object has no ground contact. One frictional point
 /// contact on a side face can hold the cube only with its force through the centre of mass,
 /// which needs the contact 4 cm below the centre and the force exactly on the cone boundary
@@ -119,22 +129,77 @@ impl ModeRules {
         self.is_static.len()
     }
 
-    /// Whether any complete legal sequence exists: a forward pass over the set of modes that
-    /// can be reached at each planning step.
+    /// Whether any complete legal sequence exists (see [`ModeRules::dead_end`]).
     pub fn has_complete_sequence(&self) -> bool {
+        self.depth() > 0 && self.dead_end().is_none()
+    }
+
+    /// Where every legal sequence ends: a forward pass over the set of modes that can be
+    /// reached at each planning step, and the first step where that set is empty, with
+    /// whether any mode passed that step's own rules (none when a complete sequence exists).
+    pub fn dead_end(&self) -> Option<DeadEnd> {
         let all = 0..self.modes.len();
-        let mut live: Vec<usize> = all.clone().filter(|&a| self.allowed[0][a]).collect();
-        for n in 1..self.depth() {
-            live = all
-                .clone()
-                .filter(|&a| self.allowed[n][a])
-                .filter(|&a| {
-                    live.iter()
-                        .any(|&p| self.transition_allowed(&self.modes[p], &self.modes[a], n))
-                })
-                .collect();
+        let mut live: Vec<usize> = Vec::new();
+        for n in 0..self.depth() {
+            let allowed: Vec<usize> = all.clone().filter(|&a| self.allowed[n][a]).collect();
+            live = match n {
+                0 => allowed.clone(),
+                _ => allowed
+                    .iter()
+                    .copied()
+                    .filter(|&a| {
+                        live.iter()
+                            .any(|&p| self.transition_allowed(&self.modes[p], &self.modes[a], n))
+                    })
+                    .collect(),
+            };
+            if live.is_empty() {
+                return Some(DeadEnd {
+                    step: n,
+                    any_allowed: !allowed.is_empty(),
+                });
+            }
         }
-        self.depth() > 0 && !live.is_empty()
+        None
+    }
+
+    /// Why no legal sequence gets past `end`: which regions each finger reaches there and
+    /// what the step needs.
+    pub fn explain(&self, end: &DeadEnd, reach: &Reachability) -> String {
+        let n = end.step;
+        if end.any_allowed {
+            return format!(
+                "planning step {n}: no mode allowed there follows one possible at step {} (one \
+                 finger may make or break contact per step, and only between static steps)",
+                n.saturating_sub(1)
+            );
+        }
+        let regions = self.modes.iter().flatten().copied().max().unwrap_or(0);
+        let fingers = self.modes.first().map_or(0, Vec::len);
+        let reached: Vec<String> = (0..fingers)
+            .map(|c| {
+                let r: Vec<String> = (1..=regions)
+                    .filter(|&r| reach.reachable(c, n, r))
+                    .map(|r| r.to_string())
+                    .collect();
+                format!("finger {} reaches regions [{}]", c + 1, r.join(", "))
+            })
+            .collect();
+        let needs = match (self.rotating[n], self.unsupported[n]) {
+            (true, _) => format!(
+                "; the object turns there, which needs {} fingers touching",
+                self.min_rotating_contacts
+            ),
+            (_, true) => format!(
+                "; nothing else holds the object up there, which needs {} fingers touching",
+                self.min_unsupported_contacts
+            ),
+            _ => String::new(),
+        };
+        format!(
+            "planning step {n}: no mode allowed ({} at every step of it by IK{needs})",
+            reached.join(", ")
+        )
     }
 
     /// Whether mode `next` may follow mode `prev` from planning step n − 1 to n: no change, or

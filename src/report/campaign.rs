@@ -153,8 +153,9 @@ pub fn markdown(h: &Header, lines: &[VariantLine], plots: &[PathBuf]) -> String 
         h.variants,
         h.file.display(),
         h.machine,
-        h.wall_s
-            .map_or(String::new(), |s| format!(" Wall time {s:.0} s."))
+        h.wall_s.map_or(String::new(), |s| format!(
+            " This run took {s:.0} s (variants resumed from an earlier run not counted)."
+        ))
     );
     let _ = writeln!(md, "Regenerate: `{}`\n", h.command_line);
     md.push_str(
@@ -210,7 +211,7 @@ pub fn markdown(h: &Header, lines: &[VariantLine], plots: &[PathBuf]) -> String 
     if !reasons.is_empty() {
         let _ = writeln!(
             md,
-            "\nWhy variants could not be run:\n\n{}",
+            "\nWhy, for the first ten with no legal sequence or that could not be run:\n\n{}",
             reasons.join("\n")
         );
     }

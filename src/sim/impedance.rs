@@ -92,25 +92,13 @@ mod tests {
             velocity: Vector3::zeros(),
             force: Vector3::new(0.0, 0.0, -2.0),
         };
-        let tau = torques(
-            &finger,
-            &SPEC_GAINS,
-            &q,
-            &Vector3::zeros(),
-            &reference,
-        );
+        let tau = torques(&finger, &SPEC_GAINS, &q, &Vector3::zeros(), &reference);
         let expected = Vector3::new(-0.05945 * 2.0 + 0.060356, -0.32, -0.16);
         assert!((tau - expected).norm() < 1e-5, "{tau} vs {expected}");
         // Damping acts on the tip velocity J q̇: a joint-2 rate of 1 rad/s moves the tip at
         // −0.32 m/s along x, so D adds Jᵀ(5 · 0.32, 0, 0).
         let qd = Vector3::new(0.0, 1.0, 0.0);
-        let tau = torques(
-            &finger,
-            &SPEC_GAINS,
-            &q,
-            &qd,
-            &TipReference::still(tip),
-        );
+        let tau = torques(&finger, &SPEC_GAINS, &q, &qd, &TipReference::still(tip));
         let expected = Vector3::new(0.060356, -0.32 * 1.6, -0.16 * 1.6);
         assert!((tau - expected).norm() < 1e-5, "{tau} vs {expected}");
     }
