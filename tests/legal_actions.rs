@@ -186,7 +186,10 @@ fn a_turn_beyond_reach_is_explained() {
     // R turned 135° instead of 90°: part way through the turn the regions the fingers hold
     // leave their reach, and a finger may not change regions while the object moves.
     let text = std::fs::read_to_string(common::repo("scenarios/primitives/R.toml")).unwrap();
-    let text = text.replace("primitive = \"R\"", "primitive = \"R\"\nrotation_deg = [0, 0, 135]");
+    let text = text.replace(
+        "primitive = \"R\"",
+        "primitive = \"R\"\nrotation_deg = [0, 0, 135]",
+    );
     let path = common::scenario_file("turn135", &text);
     let problem = Scenario::load(&path).unwrap().problem;
     let r = rules(&problem);
@@ -194,7 +197,10 @@ fn a_turn_beyond_reach_is_explained() {
     let why = r.explain(&end, problem.reachability());
     assert!(end.any_allowed, "{why}");
     assert!(!r.is_static[end.step], "{why}");
-    assert_eq!(end.step, longest_prefix(&r, &mut Vec::new(), &mut Vec::new()));
+    assert_eq!(
+        end.step,
+        longest_prefix(&r, &mut Vec::new(), &mut Vec::new())
+    );
     let expected = format!("follows one possible at step {}", end.step - 1);
     assert!(why.contains(&expected), "{why}");
 }
