@@ -13,6 +13,7 @@ declare -a names=(
   "friction margin 0.3, first feasible plan only"
   "friction margin 0.3, ground floor 1 N, first feasible plan only"
   "friction margin 0.3, ground floor 1 N, up to 8 plans tried (the defaults)"
+  "the defaults with SPEC §6's impedance (P = 100 N/m, D = 5 N·s/m)"
   "the defaults with stiffer impedance (P = 500 N/m, D = 10 N·s/m)"
 )
 declare -a snippets=(
@@ -20,6 +21,7 @@ declare -a snippets=(
   '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 0.0\n[sim]\nmax_plans = 1\n'
   '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 1.0\n[sim]\nmax_plans = 1\n'
   ''
+  '[sim.impedance]\nstiffness = 100.0\ndamping = 5.0\n'
   '[sim.impedance]\nstiffness = 500.0\ndamping = 10.0\n'
 )
 {
@@ -42,7 +44,7 @@ for i in "${!names[@]}"; do
     printf "${snippets[$i]}" >> "$dir/$t.toml"
   done
   printf 'scenarios = ["S.toml", "SC.toml", "R.toml", "L.toml", "P.toml"]\n' > "$dir/suite.toml"
-  ./target/debug/dexplan suite "$dir/suite.toml" --out "$dir/out" --fresh > "$dir/log.txt"
+  "${CARGO_TARGET_DIR:-target}/debug/dexplan" suite "$dir/suite.toml" --out "$dir/out" --fresh > "$dir/log.txt"
   python3 - "$dir/out/results.jsonl" "${names[$i]}" >> "$report" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
