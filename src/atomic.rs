@@ -2,6 +2,7 @@
 //! are flushed to disk, and replace the target by one rename, so an interrupted write (a kill,
 //! a full disk, a crash) leaves the old file or the new one, never part of either. Files made by
 //! other writers (recordings, plots) are written to [`temp_beside`] and then [`publish`]ed.
+//! JSON-lines files grow by [`append_line`]: one whole line per write, synced.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -17,6 +18,17 @@ pub fn write(path: &Path, contents: impl AsRef<[u8]>) -> std::io::Result<()> {
             Err(e)
         }
     }
+}
+
+/// Appends `line` and a newline to `path` (created if missing) in one write, synced to disk, so
+/// a kill leaves at most one torn last line.
+pub fn append_line(path: &Path, line: &str) -> std::io::Result<()> {
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)?;
+    f.write_all(format!("{line}\n").as_bytes())?;
+    f.sync_data()
 }
 
 /// `dir/.name.tmp-PID.ext` beside `path` (the same file system, so the rename is atomic; the

@@ -11,7 +11,6 @@ use crate::scenario::{Inputs, Scenario, ScenarioError};
 use crate::sim::execute::{Execution, ExecutionInputs, execute};
 use crate::sim::{Backend, Scene, SimError};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Why a scenario could not be run.
@@ -401,19 +400,11 @@ pub fn read_results(path: &Path) -> Result<EarlierResults, RunError> {
 
 /// Appends one result line and flushes it to disk.
 pub fn append_result(path: &Path, line: &ResultLine) -> Result<(), RunError> {
-    let io = |source| RunError::Io {
+    let text = serde_json::to_string(line).expect("results serialise");
+    crate::atomic::append_line(path, &text).map_err(|source| RunError::Io {
         file: path.to_path_buf(),
         source,
-    };
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(io)?;
-    let text = serde_json::to_string(line).expect("results serialise");
-    // One write of the whole line, so a kill leaves at most one torn last line.
-    f.write_all(format!("{text}\n").as_bytes()).map_err(io)?;
-    f.sync_data().map_err(io)
+    })
 }
 
 /// How to run a suite.

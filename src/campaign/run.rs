@@ -14,7 +14,6 @@ use crate::suite::{RunError, RunOutput, TaskResult, run_in_world};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The format tag of campaign lines.
@@ -362,18 +361,11 @@ pub fn read_lines(
 }
 
 fn append(path: &Path, line: &VariantLine) -> Result<(), CampaignError> {
-    let io = |source| CampaignError::Io {
+    let text = serde_json::to_string(line).expect("a variant line serialises");
+    crate::atomic::append_line(path, &text).map_err(|source| CampaignError::Io {
         file: path.to_path_buf(),
         source,
-    };
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(io)?;
-    let text = serde_json::to_string(line).expect("a variant line serialises");
-    f.write_all(format!("{text}\n").as_bytes()).map_err(io)?;
-    f.sync_data().map_err(io)
+    })
 }
 
 /// Runs every variant of `campaign` in the shard that `lines` does not hold yet, appending each

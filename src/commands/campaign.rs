@@ -115,6 +115,14 @@ fn campaign_guide(
     guide(model, &problems)
 }
 
+/// The campaign's key (see [`campaign_key`]); a file it cannot read is named.
+fn key_of(c: &Campaign, backend: Backend, model: Option<&Path>) -> Result<String, CommandError> {
+    campaign_key(c, backend, model).map_err(|source| CommandError::Read {
+        path: c.file.clone(),
+        source,
+    })
+}
+
 fn remove(file: &Path) -> Result<(), CommandError> {
     match std::fs::remove_file(file) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(CommandError::Write {
@@ -135,12 +143,7 @@ pub fn campaign(
     super::at_least_one("threads", c.threads)?;
     let campaign = load(&c.file, c.count)?;
     let policy = campaign_guide(&campaign, c.model.as_deref())?;
-    let key = campaign_key(&campaign, c.backend, c.model.as_deref()).map_err(|source| {
-        CommandError::Read {
-            path: c.file.clone(),
-            source,
-        }
-    })?;
+    let key = key_of(&campaign, c.backend, c.model.as_deref())?;
     std::fs::create_dir_all(&c.out).map_err(|source| CommandError::Write {
         file: c.out.clone(),
         source,
@@ -376,12 +379,7 @@ pub fn variant(c: &VariantCommand) -> Result<VariantReport, CommandError> {
         return Err(CommandError::Option(Invalid::new("variant", &why)));
     }
     let policy = campaign_guide(&campaign, c.model.as_deref())?;
-    let key = campaign_key(&campaign, c.backend, c.model.as_deref()).map_err(|source| {
-        CommandError::Read {
-            path: c.file.clone(),
-            source,
-        }
-    })?;
+    let key = key_of(&campaign, c.backend, c.model.as_deref())?;
     let v: Variant = campaign.variant(c.index)?;
     let out = run_variant(&v, policy.as_ref(), c.backend, c.record.as_deref())?;
     Ok(VariantReport {
