@@ -1,10 +1,11 @@
 //! One evaluation (ADMM + integration + plan) of a feasible and of a failing sequence at
 //! T = 48, 96, 192 and 384 (k segments back to back): sliding with the −y face pushed
 //! throughout (feasible) and rotating in place with one finger on +x and the other on the top
-//! (the ADMM stalls: the torque cannot be balanced). Cost should grow linearly in T.
-//! Run with `cargo bench --profile dev --bench evaluate`.
+//! (the ADMM stalls: the torque cannot be balanced). Each evaluation starts cold, on a problem
+//! that has learnt nothing (no kept modes or steps), as the first one of a search does. Cost
+//! should grow linearly in T. Run with `cargo bench --profile dev --bench evaluate`.
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use dexplan::plan::Problem;
 use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
@@ -40,7 +41,15 @@ fn bench(c: &mut Criterion) {
             group.bench_with_input(
                 BenchmarkId::new("T", problem.task.trajectory.len()),
                 &(problem, seq),
-                |b, (problem, seq)| b.iter(|| score_sequence(problem, seq).expect("fits")),
+                |b, (problem, seq)| {
+                    let cold = || {
+                        let mut fresh = problem.clone();
+                        fresh.settings_mut(); // forgets what the ADMM learnt
+                        fresh
+                    };
+                    let score = |p: Problem| score_sequence(&p, seq).expect("fits");
+                    b.iter_batched(cold, score, BatchSize::SmallInput)
+                },
             );
         }
         group.finish();

@@ -1,8 +1,9 @@
 //! Failing sequences decided early: a mode whose forces cannot meet the z-update's constraints
 //! rejects every sequence through it before any iteration, with the verdict the full first
 //! z-update gives (checked on a fresh problem, which knows no mode); a feasible sequence is
-//! scored bit for bit the same whatever the problem learnt before; the optional pace test gives
-//! up a stalled rotation in a few iterations with the same verdict.
+//! scored bit for bit the same whatever the problem learnt before (the modes' verdicts and the
+//! first iteration's step solutions); a run at a fixed point off balance ends in a few
+//! iterations with the verdict and pose error of the patient run.
 
 mod common;
 
@@ -52,18 +53,29 @@ fn a_feasible_sequence_scores_the_same_whatever_was_learnt_before() {
 }
 
 #[test]
-fn the_pace_test_gives_up_a_stalled_rotation_early_with_the_same_verdict() {
+fn a_run_at_a_fixed_point_ends_early_with_the_same_verdict_and_pose_error() {
     // Rotating with a finger on the top and margins on: the torque residual stays near
-    // 0.12 N·m (1e5 times the tolerance) from the third iteration on.
+    // 0.12 N·m (1e5 times the tolerance) from the third iteration on and stops changing.
+    // Second method: the patient run without the fixed-point test, to its 25 stalls.
     let text = "1,4 1,0 1,5 1,5 1,5 1,5";
     let mut problem = common::primitive("R");
-    let patient = score_sequence(&problem, &seq(text)).unwrap().evaluation;
-    problem.settings_mut().admm.pace_window = 3;
     let quick = score_sequence(&problem, &seq(text)).unwrap().evaluation;
+    problem.settings_mut().admm.fixed_point_window = 0;
+    let patient = score_sequence(&problem, &seq(text)).unwrap().evaluation;
     assert_eq!(patient.admm_status, AdmmStatus::Stalled);
     assert!(patient.admm_iterations >= 25, "{}", patient.admm_iterations);
     assert_eq!(quick.admm_status, AdmmStatus::Stalled);
-    assert!(quick.admm_iterations <= 8, "{}", quick.admm_iterations);
+    assert!(quick.admm_iterations <= 12, "{}", quick.admm_iterations);
     assert!(quick.torque_residual > 1e4 * problem.settings().admm.torque_tolerance);
+    // The last three iterations changed the residuals by less than 0.1 % each.
+    let last = &quick.admm_trace[quick.admm_trace.len() - 3..];
+    assert!(
+        last.iter()
+            .all(|r| r.residual_change.is_some_and(|c| c < 1e-3)),
+        "{last:?}"
+    );
     assert!(!patient.feasible && !quick.feasible);
+    // The wrench barely moved in the iterations saved: D within 5 % of the patient run's.
+    let rel = (quick.distance - patient.distance).abs() / patient.distance;
+    assert!(rel < 0.05, "D {} vs {}", quick.distance, patient.distance);
 }

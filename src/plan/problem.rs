@@ -1,22 +1,22 @@
-//! A planning problem: a task with the planner's settings, its reachability table and the
-//! modes' force verdicts.
+//! A planning problem: a task with the planner's settings, its reachability table and what
+//! its ADMM runs learnt.
 
 use super::PlannerSettings;
-use super::admm::ModeForces;
+use super::admm::Memory;
 use super::reach::Reachability;
 use crate::task::Task;
 use std::sync::OnceLock;
 
 /// What the planner is given: the task, its settings, and the reachability table of the search
-/// heuristics, solved once on first use (every IK query once), and the force verdicts of the
-/// modes evaluated so far (see [`ModeForces`]).
+/// heuristics, solved once on first use (every IK query once), and what the ADMM runs so far
+/// learnt (see [`Memory`]).
 #[derive(Debug, Clone)]
 pub struct Problem {
     /// The task.
     pub task: Task,
     settings: PlannerSettings,
     reach: OnceLock<Reachability>,
-    modes: ModeForces,
+    memory: Memory,
 }
 
 impl Problem {
@@ -26,7 +26,7 @@ impl Problem {
             task,
             settings,
             reach: OnceLock::new(),
-            modes: ModeForces::default(),
+            memory: Memory::default(),
         }
     }
 
@@ -35,11 +35,10 @@ impl Problem {
         &self.settings
     }
 
-    /// The planner settings, to change; forgets the reachability table and the modes' force
-    /// verdicts (they depend on the IK and ADMM settings).
+    /// The planner settings, to change; forgets the reachability table and the ADMM's memory (they depend on the IK and ADMM settings).
     pub fn settings_mut(&mut self) -> &mut PlannerSettings {
         self.reach = OnceLock::new();
-        self.modes = ModeForces::default();
+        self.memory = Memory::default();
         &mut self.settings
     }
 
@@ -49,8 +48,8 @@ impl Problem {
             .get_or_init(|| Reachability::compute(&self.task, &self.settings.ik_settings()))
     }
 
-    /// The force verdicts of the modes evaluated so far.
-    pub fn mode_forces(&self) -> &ModeForces {
-        &self.modes
+    /// What the ADMM runs so far learnt.
+    pub fn admm_memory(&self) -> &Memory {
+        &self.memory
     }
 }

@@ -62,7 +62,7 @@ pub fn score_sequence(
     let settings = problem.settings();
     seq.check(task)?;
     let started = Instant::now();
-    let sol = admm::solve(task, seq, &settings.admm, None, problem.mode_forces());
+    let sol = admm::solve(task, seq, &settings.admm, None, problem.admm_memory());
     let admm_time_s = started.elapsed().as_secs_f64();
     let solved = has_solution(sol.status, settings.score.require_balance);
     let applied = applied_wrenches(task, seq, &sol);

@@ -11,8 +11,9 @@
 //! stopping when max_t ‖G_t‖ ≤ ε_τ and the locations moved less than ε_x, with ρ raised
 //! whenever the torque residual does not shrink fast enough (see [`AdmmSettings::adapt_rho`]).
 //! Failing sequences end early: a mode whose forces cannot meet the z-update's constraints
-//! ends the run before any iteration ([`ModeForces`]); optionally, a residual too far from
-//! tolerance for its pace ends it as `Stalled` ([`AdmmSettings::pace_window`]).
+//! ends the run before any iteration ([`ModeForces`]), and a run at the largest ρ whose torque
+//! residuals no longer change ends as `Stalled` ([`AdmmSettings::fixed_point_window`]). What
+//! one run learns that holds for every sequence of the problem is kept in a [`Memory`].
 
 mod csc;
 mod forces;
@@ -22,6 +23,7 @@ mod zstep;
 
 pub use forces::ModeForces;
 pub use layout::Block;
+pub use zstep::StepSolutions;
 
 use crate::plan::sequence::ContactSequence;
 use crate::settings::{Invalid, at_least_one, non_negative, positive, require};
@@ -54,16 +56,19 @@ pub struct AdmmSettings {
     /// `Stalled` (default 25): some sequences balance only slowly, and giving them up early
     /// leaves plans off balance and far from the goal (`tests/admm_stall.rs`).
     pub stall_iterations: usize,
-    /// Iterations at the largest ρ over which the pace of the torque residual is measured, or
-    /// 0 for no pace test (the default). With a window, once the residual would not reach
-    /// `torque_tolerance` within the iterations left before `max_iterations` at the geometric
-    /// pace of the last `pace_window` iterations, the run ends as `Stalled`: a residual far
-    /// above tolerance that no longer shrinks is given up in a few iterations (the stalled
-    /// rotations of Table III after 7 instead of 28). Off by default because it is not sound:
-    /// residuals that sit at 1e-4–1e-2 N·m for ten iterations and then drop to tolerance, as
-    /// the locations settle into their final faces, are given up too, among them sequences the
-    /// Table I searches find feasible (`tests/admm_stall.rs`).
-    pub pace_window: usize,
+    /// Iterations in a row at the largest ρ whose torque residuals (every step's G_t, as one
+    /// vector) changed by less than `fixed_point_change` of their size before the run ends as
+    /// `Stalled`, or 0 for no such test (default 3). The run is then at a fixed point with the
+    /// torque off balance: the dual u grows by the same G every iteration, the signature of a
+    /// problem without a balanced solution for these locations (as in convex ADMM, where the
+    /// successive dual differences converge to a certificate of infeasibility), and the wrench
+    /// the forces apply, which is all the verdict (D) depends on, is what further iterations
+    /// would leave. Residuals that plateau and later drop to tolerance keep changing by 5–50 %
+    /// an iteration while they wait (`tests/admm_stall.rs`), so they are not cut.
+    pub fixed_point_window: usize,
+    /// Largest relative change ‖G − G_prev‖/‖G‖ of an iteration counted by
+    /// `fixed_point_window` (default 1e-3).
+    pub fixed_point_change: f64,
     /// Stop at the first iterate whose torque residual is within tolerance even if the
     /// locations are still moving (default true): the search needs feasibility, not the
     /// cheapest locations, and with ρ large the locations settle slowly.
@@ -87,9 +92,8 @@ pub struct AdmmSettings {
     /// tighter costs time for no change in D).
     pub solver_tolerance: f64,
     /// Threads of the z-update (default 2, this project's machines' cores): its steps are
-    /// independent, so they are split into this many problems of at least 16 steps, solved in
-    /// parallel. 1 solves one problem; the split changes the answers only within the solver's
-    /// tolerance.
+    /// independent problems, split into this many parts of at least 8 steps solved in
+    /// parallel. The answers do not depend on it.
     pub threads: usize,
     /// Weight of ‖f_e‖² for ground forces, which cost 4 leaves free; a small value makes the
     /// z-update strictly convex (default 1e-4).
@@ -105,7 +109,8 @@ impl Default for AdmmSettings {
             rho_factor: 10.0,
             rho_max: 1e9,
             stall_iterations: 25,
-            pace_window: 0,
+            fixed_point_window: 3,
+            fixed_point_change: 1e-3,
             stop_when_feasible: true,
             max_iterations: 50,
             torque_tolerance: 1e-6,
@@ -131,6 +136,13 @@ impl AdmmSettings {
         let m = self.rho_max;
         require("rho_max", m, m >= self.rho, "must be at least rho")?;
         at_least_one("stall_iterations", self.stall_iterations)?;
+        let c = self.fixed_point_change;
+        require(
+            "fixed_point_change",
+            c,
+            (0.0..1.0).contains(&c),
+            "must be in [0, 1)",
+        )?;
         at_least_one("max_iterations", self.max_iterations)?;
         positive("torque_tolerance", self.torque_tolerance)?;
         positive("location_tolerance", self.location_tolerance)?;
@@ -171,8 +183,8 @@ pub enum AdmmStatus {
     /// The conic solver failed or produced non-finite numbers.
     NumericalFailure,
     /// The torque residual stopped shrinking at the largest ρ (`stall_iterations` in a row, or
-    /// too slowly to reach the tolerance in the iterations left, see `pace_window`):
-    /// no locations and forces the sequence allows balance the torque.
+    /// stopped changing at all, see `fixed_point_window`): no locations and forces the
+    /// sequence allows balance the torque.
     Stalled,
 }
 
@@ -205,6 +217,10 @@ pub struct IterationRecord {
     pub dual_residual: f64,
     /// Largest location change [m].
     pub location_change: f64,
+    /// Relative change of the torque residuals since the previous iteration,
+    /// ‖G − G_prev‖/‖G‖ over every step (none in the first).
+    #[serde(default)]
+    pub residual_change: Option<f64>,
     /// Penalty used in this iteration.
     pub rho: f64,
 }
@@ -238,20 +254,32 @@ pub struct AdmmSolution {
     pub trace: Vec<IterationRecord>,
 }
 
-/// Runs the ADMM for `seq` (checked against `task` beforehand). `modes` holds the verdicts of
-/// the force test of modes seen before (see [`ModeForces`]); it must belong to this task and
-/// these settings.
+/// What the runs of one problem (a task and ADMM settings) learn for the later ones: the
+/// modes' force verdicts and the first iteration's step solutions. Neither changes a result,
+/// only how long it takes.
+#[derive(Debug, Clone, Default)]
+pub struct Memory {
+    /// The verdicts of the force test of modes seen before.
+    pub modes: ModeForces,
+    /// The first z-update's steps solved before.
+    pub steps: StepSolutions,
+}
+
+/// Runs the ADMM for `seq` (checked against `task` beforehand). `memory` must belong to this
+/// task and these settings.
 pub fn solve(
     task: &Task,
     seq: &ContactSequence,
     settings: &AdmmSettings,
     warm: Option<&WarmStart>,
-    modes: &ModeForces,
+    memory: &Memory,
 ) -> AdmmSolution {
+    let modes = &memory.modes;
     let admm = Admm {
         task,
         layout: Layout::new(task, seq),
         settings,
+        kept: &memory.steps,
     };
     let mut iterate = Iterate::start(&admm.layout, task.trajectory.len(), settings, warm);
     let mut trace = Vec::new();
@@ -272,6 +300,7 @@ struct Admm<'a> {
     task: &'a Task,
     layout: Layout,
     settings: &'a AdmmSettings,
+    kept: &'a StepSolutions,
 }
 
 impl Admm<'_> {
@@ -301,13 +330,13 @@ impl Admm<'_> {
         let r = Residuals::new(self.task, &self.layout, &it.x, &x_new, &it.z);
         it.x = x_new;
         dual_update(&mut it.u, &r.g);
-        let record = r.record(it.rho);
+        let record = r.record(it.rho, penalty.residual_change(&r.g));
         if !record.torque_residual.is_finite() {
             return ControlFlow::Break(AdmmStatus::NumericalFailure);
         }
         trace.push(record);
         stopping_test(self.settings, &record)?;
-        penalty.pace_test(self.settings, &record, trace.len())?;
+        penalty.fixed_point_test(self.settings, &record)?;
         penalty.adapt(self.settings, record.torque_residual, it)
     }
 
@@ -315,7 +344,15 @@ impl Admm<'_> {
     fn z_update(&self, it: &Iterate) -> ControlFlow<AdmmStatus, Vec<f64>> {
         let (task, layout) = (self.task, &self.layout);
         let levers = levers(task, layout, &it.x);
-        let z = zstep::solve(task, layout, &levers, &it.u, it.rho, self.settings);
+        let z = zstep::solve(
+            task,
+            layout,
+            &levers,
+            &it.u,
+            it.rho,
+            self.settings,
+            self.kept,
+        );
         ended(z)
     }
 
@@ -425,8 +462,8 @@ impl Residuals {
     }
 
     /// The iteration's record at penalty ρ: max_t ‖G_t‖, the dual residual
-    /// ρ‖G(x⁺, z⁺) − G(x, z⁺)‖ and the location change.
-    fn record(&self, rho: f64) -> IterationRecord {
+    /// ρ‖G(x⁺, z⁺) − G(x, z⁺)‖, the location change and the residuals' relative `change`.
+    fn record(&self, rho: f64, change: Option<f64>) -> IterationRecord {
         let dual = self
             .g
             .iter()
@@ -438,6 +475,7 @@ impl Residuals {
             torque_residual: largest_norm(&self.g),
             dual_residual: rho * dual,
             location_change: self.location_change,
+            residual_change: change,
             rho,
         }
     }
@@ -469,15 +507,16 @@ fn stopping_test(settings: &AdmmSettings, r: &IterationRecord) -> ControlFlow<Ad
     ControlFlow::Continue(())
 }
 
-/// Penalty adaptation and the pace test: what they remember between iterations.
+/// Penalty adaptation and the fixed-point test: what they remember between iterations.
 struct Penalty {
     /// The previous iteration's torque residual [N·m].
     previous: f64,
     /// Iterations in a row at the largest ρ without enough decrease.
     stalled: usize,
-    /// Torque residuals of the latest iterations in a row run at the largest ρ, oldest first
-    /// (at most `pace_window + 1`) [N·m].
-    at_max: Vec<f64>,
+    /// The previous iteration's torque residuals G_t [N·m].
+    previous_g: Vec<Vector3<f64>>,
+    /// Iterations in a row at the largest ρ whose residuals did not change.
+    steady: usize,
 }
 
 impl Penalty {
@@ -485,35 +524,42 @@ impl Penalty {
         Self {
             previous: f64::INFINITY,
             stalled: 0,
-            at_max: Vec::new(),
+            previous_g: Vec::new(),
+            steady: 0,
         }
     }
 
-    /// Breaks with `Stalled` when, at the pace of the last `pace_window` iterations at the
-    /// largest ρ, the torque residual of `r` would not reach the tolerance within the
-    /// iterations left after `done`.
-    fn pace_test(
+    /// ‖G − G_prev‖/‖G‖ over every step against the previous iteration's residuals (none in
+    /// the first iteration, 0 when both are equal); remembers `g`.
+    fn residual_change(&mut self, g: &[Vector3<f64>]) -> Option<f64> {
+        let change = (self.previous_g.len() == g.len()).then(|| {
+            let (diff, size) = (g.iter().zip(&self.previous_g))
+                .fold((0.0, 0.0), |(d, s), (a, b)| {
+                    (d + (a - b).norm_squared(), s + a.norm_squared())
+                });
+            if diff == 0.0 {
+                0.0
+            } else {
+                (diff / size).sqrt()
+            }
+        });
+        self.previous_g = g.to_vec();
+        change
+    }
+
+    /// Breaks with `Stalled` after `fixed_point_window` iterations in a row at the largest ρ
+    /// whose residuals changed by less than `fixed_point_change` (the torque is off balance
+    /// here: the stopping test came first).
+    fn fixed_point_test(
         &mut self,
         settings: &AdmmSettings,
         r: &IterationRecord,
-        done: usize,
     ) -> ControlFlow<AdmmStatus> {
-        let window = settings.pace_window;
-        if window == 0 || r.rho < settings.rho_max {
-            self.at_max.clear();
-            return ControlFlow::Continue(());
-        }
-        self.at_max.push(r.torque_residual);
-        if self.at_max.len() > window + 1 {
-            self.at_max.remove(0);
-        }
-        if self.at_max.len() <= window {
-            return ControlFlow::Continue(());
-        }
-        let pace = (r.torque_residual / self.at_max[0]).powf(1.0 / window as f64);
-        let needed = iterations_to_reach(r.torque_residual, settings.torque_tolerance, pace);
-        let left = settings.max_iterations.saturating_sub(done) as f64;
-        if needed > left {
+        let steady = r.rho >= settings.rho_max
+            && r.residual_change
+                .is_some_and(|c| c < settings.fixed_point_change);
+        self.steady = if steady { self.steady + 1 } else { 0 };
+        if settings.fixed_point_window > 0 && self.steady >= settings.fixed_point_window {
             return ControlFlow::Break(AdmmStatus::Stalled);
         }
         ControlFlow::Continue(())
@@ -546,20 +592,6 @@ impl Penalty {
         }
         self.previous = worst;
         ControlFlow::Continue(())
-    }
-}
-
-/// Iterations a residual needs to shrink from `residual` to `tolerance` at the geometric
-/// `pace` per iteration (infinite if it does not shrink).
-fn iterations_to_reach(residual: f64, tolerance: f64, pace: f64) -> f64 {
-    if residual <= tolerance {
-        0.0
-    } else if pace < 1.0 && pace > 0.0 {
-        (tolerance / residual).ln() / pace.ln()
-    } else if pace == 0.0 {
-        1.0
-    } else {
-        f64::INFINITY
     }
 }
 
@@ -664,18 +696,9 @@ fn assemble(
 mod tests {
     //! Property test: for random locations and forces, the torque the ADMM's own matrices give
     //! (the z-update's B_t z and the x-update's Σ K uv + g₀) equals Σ r × f computed directly
-    //! from the region geometry and the pose; and the pace test's count in closed form.
+    //! from the region geometry and the pose.
     use super::*;
     use rand::{Rng, SeedableRng};
-
-    #[test]
-    fn iterations_to_reach_is_the_geometric_count() {
-        // 1e-2 → 1e-6 at a factor 0.1 per iteration: exactly 4 iterations.
-        assert!((iterations_to_reach(1e-2, 1e-6, 0.1) - 4.0).abs() < 1e-12);
-        assert_eq!(iterations_to_reach(1e-7, 1e-6, 0.9), 0.0);
-        assert_eq!(iterations_to_reach(1e-2, 1e-6, 1.0), f64::INFINITY);
-        assert_eq!(iterations_to_reach(1e-2, 1e-6, 1.3), f64::INFINITY);
-    }
 
     #[test]
     fn torque_maps_equal_direct_cross_products() {

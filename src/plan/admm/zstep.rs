@@ -7,8 +7,11 @@
 //!            f = f_n (ẑ − μₑ ŝ), f_n ≥ f_min      (sliding ground contacts)
 //!            |f_c,i| ≤ F_max                       (per-component finger force bound)
 //! where B_t z = Σ r_c × f_c + Σ r_e × f_e is the torque for the fixed levers r. Every step is
-//! independent given x and u: steps with equal inputs are solved once, and the distinct ones go
-//! to clarabel as block-diagonal problems, one per thread (`AdmmSettings::threads`).
+//! independent given x and u, so each distinct step is a small problem of its own for clarabel
+//! (its answer depends on its inputs alone, not on the other steps, the threads or what was
+//! solved before), split over threads (`AdmmSettings::threads`); steps with equal inputs are
+//! solved once, and the first iteration's steps are kept between the sequences of a problem
+//! ([`StepSolutions`]).
 
 use super::AdmmSettings;
 use super::csc::{Rows, Triplets};
@@ -21,6 +24,7 @@ use clarabel::solver::{
 };
 use nalgebra::Vector3;
 use std::collections::HashMap;
+use std::sync::Mutex;
 
 /// How a sub-problem failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -88,17 +92,14 @@ pub(crate) fn torque_rows(layout: &Layout, levers: &[Vector3<f64>], t: usize) ->
 
 /// The exact inputs of one step's sub-problem, as bits: steps with equal keys have equal
 /// solutions, so each distinct step is solved once (the static holds of a motion repeat).
-fn step_key(
-    task: &Task,
-    layout: &Layout,
-    levers: &[Vector3<f64>],
-    u: &Vector3<f64>,
-    t: usize,
-) -> Vec<u64> {
-    let s = &layout.steps[t];
+/// The task's friction and the ADMM settings are not in it: they are one problem's.
+fn step_key(inputs: &Inputs, t: usize) -> Vec<u64> {
+    let s = &inputs.layout.steps[t];
+    let (levers, u) = (&inputs.levers[t], &inputs.u[t]);
     let mut key = Vec::with_capacity(64);
+    key.push(inputs.rho.to_bits());
     let mut put = |v: &Vector3<f64>| key.extend(v.iter().map(|x| x.to_bits()));
-    let desired = &task.wrenches[t];
+    let desired = &inputs.task.wrenches[t];
     put(&desired.force);
     put(&desired.torque);
     put(u);
@@ -116,10 +117,50 @@ fn step_key(
     key
 }
 
-/// Fewest distinct steps in a part of the z-update solved on a thread of its own (measured on
-/// the feasible sequences of the Table III searches: 8 was 1.4 times faster in total than one
-/// part, 4 and 16 slower than 8).
+/// Fewest distinct steps solved on a thread of its own.
 const MIN_PART_STEPS: usize = 8;
+
+/// Most step solutions a [`StepSolutions`] keeps (about 1 kB each).
+const MAX_KEPT_STEPS: usize = 50_000;
+
+/// Solutions of z-update steps whose scaled dual is zero, by their [`step_key`]: the first
+/// iteration of every run started cold, where the locations are the region centres and ρ its
+/// initial value, so the steps of a mode that an earlier sequence of the same problem went
+/// through are solved again exactly as then. A kept solution is the very answer a new solve
+/// would give (each step is solved on its own), so keeping them changes no result. Valid for
+/// one task and one set of ADMM settings.
+#[derive(Debug, Default)]
+pub struct StepSolutions {
+    known: Mutex<HashMap<Vec<u64>, Vec<f64>>>,
+}
+
+impl Clone for StepSolutions {
+    fn clone(&self) -> Self {
+        Self {
+            known: Mutex::new(self.lock().clone()),
+        }
+    }
+}
+
+impl StepSolutions {
+    /// The table, usable even if a thread panicked while holding it (it only ever holds
+    /// finished solutions).
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<Vec<u64>, Vec<f64>>> {
+        self.known.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn get(&self, key: &[u64]) -> Option<Vec<f64>> {
+        self.lock().get(key).cloned()
+    }
+
+    /// Keeps `z` for `key` while there is room.
+    fn keep(&self, key: &[u64], z: &[f64]) {
+        let mut known = self.lock();
+        if known.len() < MAX_KEPT_STEPS {
+            known.insert(key.to_vec(), z.to_vec());
+        }
+    }
+}
 
 /// What the z-update is built from.
 struct Inputs<'a> {
@@ -134,7 +175,7 @@ struct Inputs<'a> {
     settings: &'a AdmmSettings,
 }
 
-/// A step solved in the reduced problem, whose variables there start at `offset`: the step's
+/// A distinct step, whose variables in the reduced vector start at `offset`: the step's
 /// force variables, then its 3 torque variables w_t.
 #[derive(Debug, Clone, Copy)]
 struct DistinctStep {
@@ -146,6 +187,8 @@ struct DistinctStep {
 /// from.
 struct Reduction {
     distinct: Vec<DistinctStep>,
+    /// The [`step_key`] of every distinct step.
+    keys: Vec<Vec<u64>>,
     /// Per step, its index in `distinct`.
     copy_of: Vec<usize>,
     /// Number of variables of the reduced problem.
@@ -155,45 +198,40 @@ struct Reduction {
 impl Reduction {
     /// Groups the steps by their [`step_key`].
     fn new(inputs: &Inputs) -> Self {
-        let Inputs {
-            task,
-            layout,
-            levers,
-            u,
-            ..
-        } = inputs;
+        let layout = inputs.layout;
         let mut seen: HashMap<Vec<u64>, usize> = HashMap::new();
-        let mut copy_of = Vec::with_capacity(u.len());
+        let mut copy_of = Vec::with_capacity(inputs.u.len());
         let mut distinct: Vec<DistinctStep> = Vec::new();
+        let mut keys = Vec::new();
         let mut n = 0;
-        for t in 0..u.len() {
-            let key = step_key(task, layout, &levers[t], &u[t], t);
-            let k = *seen.entry(key).or_insert_with(|| {
+        for t in 0..inputs.u.len() {
+            let key = step_key(inputs, t);
+            let k = *seen.entry(key).or_insert_with_key(|key| {
                 distinct.push(DistinctStep { step: t, offset: n });
-                n += layout.steps[t].vars.len() + 3;
+                keys.push(key.clone());
+                n += width(layout, t);
                 distinct.len() - 1
             });
             copy_of.push(k);
         }
         Self {
             distinct,
+            keys,
             copy_of,
             n,
         }
     }
 
-    /// The distinct steps in at most `threads` contiguous parts of at least
-    /// [`MIN_PART_STEPS`] steps each: the parts share no variable, so each is a problem of its
-    /// own, solved in parallel.
-    fn parts(&self, threads: usize) -> Vec<&[DistinctStep]> {
-        let count = threads.min(self.distinct.len() / MIN_PART_STEPS).max(1);
-        let size = self.distinct.len().div_ceil(count);
-        self.distinct.chunks(size.max(1)).collect()
-    }
-
-    /// One past the last reduced variable of distinct step `d`.
-    fn end_of(&self, layout: &Layout, d: &DistinctStep) -> usize {
-        d.offset + layout.steps[d.step].vars.len() + 3
+    /// The indices of the distinct steps in at most `threads` contiguous parts of at least
+    /// [`MIN_PART_STEPS`] steps each, solved in parallel.
+    fn parts(&self, threads: usize) -> Vec<std::ops::Range<usize>> {
+        let len = self.distinct.len();
+        let count = threads.min(len / MIN_PART_STEPS).max(1);
+        let size = len.div_ceil(count).max(1);
+        (0..len)
+            .step_by(size)
+            .map(|a| a..(a + size).min(len))
+            .collect()
     }
 
     /// The force variables of every step from the solution of the reduced problem.
@@ -205,6 +243,11 @@ impl Reduction {
         }
         z
     }
+}
+
+/// Variables of step `t` in its sub-problem: its forces, then its 3 torque variables.
+fn width(layout: &Layout, t: usize) -> usize {
+    layout.steps[t].vars.len() + 3
 }
 
 /// The slots of a distinct step and where their variables sit in the reduced problem.
@@ -397,7 +440,8 @@ struct Friction {
 }
 
 /// Solves the z-update. `levers[t][k]` is the lever of finger slot k at step t; `u` the scaled
-/// duals; returns the force variables of every step.
+/// duals; `kept` the first-iteration steps solved before. Returns the force variables of every
+/// step.
 pub(crate) fn solve(
     task: &Task,
     layout: &Layout,
@@ -405,6 +449,7 @@ pub(crate) fn solve(
     u: &[Vector3<f64>],
     rho: f64,
     settings: &AdmmSettings,
+    kept: &StepSolutions,
 ) -> Result<Vec<f64>, SubproblemFailure> {
     let inputs = Inputs {
         task,
@@ -415,19 +460,30 @@ pub(crate) fn solve(
         settings,
     };
     let reduction = Reduction::new(&inputs);
-    let parts = reduction.parts(settings.threads);
-    let solve_part = |part: &&[DistinctStep]| {
-        let start = part[0].offset;
-        let mut qp = Qp::default();
-        for &d in *part {
-            let local = DistinctStep {
-                offset: d.offset - start,
-                ..d
-            };
-            qp.add_step(&inputs, local);
+    let solve_step = |k: usize| {
+        let (d, key) = (reduction.distinct[k], &reduction.keys[k]);
+        let first = u[d.step] == Vector3::zeros();
+        if let Some(z) = first.then(|| kept.get(key)).flatten() {
+            return Ok(z);
         }
-        let end = part.last().map_or(start, |d| reduction.end_of(layout, d));
-        solve_conic(qp.into_conic(end - start), settings.solver_tolerance)
+        let mut qp = Qp::default();
+        qp.add_step(&inputs, DistinctStep { offset: 0, ..d });
+        let z = solve_conic(
+            qp.into_conic(width(layout, d.step)),
+            settings.solver_tolerance,
+        )?;
+        if first {
+            kept.keep(key, &z);
+        }
+        Ok(z)
+    };
+    let parts = reduction.parts(settings.threads);
+    let solve_part = |part: &std::ops::Range<usize>| -> Result<Vec<f64>, SubproblemFailure> {
+        let mut z = Vec::new();
+        for k in part.clone() {
+            z.extend(solve_step(k)?);
+        }
+        Ok(z)
     };
     let solved = pool::map(&parts, parts.len(), solve_part, |_, _| ());
     let mut reduced = Vec::with_capacity(reduction.n);
@@ -731,7 +787,8 @@ mod tests {
                     .collect();
                 let rho = 10f64.powf(rng.gen_range(2.0..5.0));
                 let levers = super::super::levers(&task, &layout, &x);
-                let z = solve(&task, &layout, &levers, &u, rho, &settings).unwrap();
+                let kept = StepSolutions::default();
+                let z = solve(&task, &layout, &levers, &u, rho, &settings, &kept).unwrap();
                 for t in 0..layout.steps.len() {
                     let qp = StepQp::new(&task, &layout, &levers[t], &u[t], rho, &settings, t);
                     let zt = qp.solve(settings.solver_tolerance);
@@ -752,5 +809,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn answers_do_not_depend_on_threads_or_kept_steps() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = dir.join("scenarios/primitives/SC.toml");
+        let task = crate::scenario::Scenario::load(&path).unwrap().problem.task;
+        let seq = ContactSequence::parse("5,0 5,2 5,2 5,2 5,2 5,2", 2).unwrap();
+        let layout = Layout::new(&task, &seq);
+        let x: Vec<Point2<f64>> = layout.blocks.iter().map(|_| Point2::origin()).collect();
+        let levers = super::super::levers(&task, &layout, &x);
+        // Zero duals in the first half (kept), random ones in the second (never kept).
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let half = task.trajectory.len() / 2;
+        let u: Vec<Vector3<f64>> = (0..task.trajectory.len())
+            .map(|t| match t < half {
+                true => Vector3::zeros(),
+                false => Vector3::from_fn(|_, _| rng.gen_range(-1e-3..1e-3)),
+            })
+            .collect();
+        let run = |threads: usize, kept: &StepSolutions| {
+            let settings = AdmmSettings {
+                threads,
+                ..AdmmSettings::default()
+            };
+            solve(&task, &layout, &levers, &u, 1e7, &settings, kept).unwrap()
+        };
+        let kept = StepSolutions::default();
+        let alone = run(1, &StepSolutions::default());
+        let first = run(2, &kept);
+        let n_kept = kept.lock().len();
+        assert!(n_kept > 0 && n_kept <= half, "{n_kept} kept");
+        let again = run(2, &kept);
+        assert_eq!(alone, first);
+        assert_eq!(first, again);
     }
 }
