@@ -14,7 +14,7 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Constraints {
-    /// The paper's problem: exact friction cones, no floor on ground normal forces.
+    /// The paper's problem: exact friction cones, no floor on ground normal forces, pinches anywhere.
     Paper,
     /// The scenario's own settings (dexplan's defaults: friction margin 0.3, 1 N ground
     /// floor, chosen for executable plans; see `reports/executability.md`).
@@ -32,6 +32,7 @@ impl Constraints {
             let admm = &mut p.settings_mut().admm;
             admm.friction_margin = 0.0;
             admm.min_ground_normal = 0.0;
+            admm.pinch_height = 0.0;
         }
         p
     }
@@ -40,7 +41,7 @@ impl Constraints {
     pub fn label(self) -> &'static str {
         match self {
             Constraints::Paper => {
-                "The paper's problem (exact friction cones, no floor on ground normal forces)"
+                "The paper's problem (exact friction cones, no floor on ground normal forces, pinches anywhere)"
             }
             Constraints::Scenario => {
                 "dexplan's defaults (cones narrowed by 30 %, ground normal forces ≥ 1 N)"

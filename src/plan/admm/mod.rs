@@ -88,6 +88,12 @@ pub struct AdmmSettings {
     pub min_ground_normal: f64,
     /// Bound on every component of a finger force [N] (default 10).
     pub max_force: f64,
+    /// Where fingers alone hold the object (no ground contact, two fingers or more), every
+    /// finger whose region reaches above the centre of mass touches at least this share of the
+    /// way from the centre's height to the region's top (default 0.5; 0 is the paper's
+    /// problem): two point contacts cannot resist a turn about the line through them, and a
+    /// line above the centre of mass makes gravity turn the object back (see `xstep`).
+    pub pinch_height: f64,
     /// Gap and feasibility tolerance of every clarabel solve (default 1e-8, clarabel's own;
     /// tighter costs time for no change in D).
     pub solver_tolerance: f64,
@@ -118,6 +124,7 @@ impl Default for AdmmSettings {
             friction_margin: 0.3,
             min_ground_normal: 1.0,
             max_force: 10.0,
+            pinch_height: 0.5,
             solver_tolerance: 1e-8,
             threads: 2,
             ground_force_weight: 1e-4,
@@ -155,6 +162,13 @@ impl AdmmSettings {
         )?;
         non_negative("min_ground_normal", self.min_ground_normal)?;
         positive("max_force", self.max_force)?;
+        let h = self.pinch_height;
+        require(
+            "pinch_height",
+            h,
+            (0.0..1.0).contains(&h),
+            "must be in [0, 1)",
+        )?;
         let tol = self.solver_tolerance;
         require(
             "solver_tolerance",
@@ -358,8 +372,16 @@ impl Admm<'_> {
 
     /// x ← argmin f(x) + ρ/2 ‖G(x, z) + u‖² at the current forces.
     fn x_update(&self, it: &Iterate) -> ControlFlow<AdmmStatus, Vec<Point2<f64>>> {
-        let tolerance = self.settings.solver_tolerance;
-        let x = xstep::solve(self.task, &self.layout, &it.z, &it.u, it.rho, tolerance);
+        let (tolerance, pinch) = (self.settings.solver_tolerance, self.settings.pinch_height);
+        let x = xstep::solve(
+            self.task,
+            &self.layout,
+            &it.z,
+            &it.u,
+            it.rho,
+            pinch,
+            tolerance,
+        );
         ended(x)
     }
 }

@@ -7,8 +7,15 @@
 //!
 //! minimise   Σ_b n_b ‖c + T uv_b‖² + ρ/2 Σ_t ‖G_t(x) + u_t‖²
 //! subject to |uv_b,i| ≤ h_i                (the location stays in its region)
+//!            ẑ·R_t(c + T uv_b) ≥ η ẑ_top   (a pinch holds the object from above its centre)
 //!
-//! with n_b the number of steps of block b (the ‖r‖² term of cost 4).
+//! with n_b the number of steps of block b (the ‖r‖² term of cost 4). The last rows apply at
+//! the steps where fingers alone hold the object (no ground contact, two fingers or more), to
+//! every finger whose region reaches above the centre of mass there: ẑ_top is the height of
+//! the region's highest point above the centre, η = `AdmmSettings::pinch_height`. Two point
+//! contacts cannot resist a turn about the line through them (no torsional friction), so a
+//! pinch through the centre of mass holds the object in neutral balance about that line and
+//! any disturbance turns it; from above, gravity turns it back (a pendulum).
 
 use super::csc::{Rows, Triplets};
 use super::layout::Layout;
@@ -16,6 +23,9 @@ use super::zstep::{Conic, SubproblemFailure, solve_conic};
 use crate::task::Task;
 use clarabel::solver::SupportedConeT;
 use nalgebra::{Matrix3x2, Point2, Vector3};
+
+/// The world's up axis (gravity is −z).
+const UP: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
 
 /// The torque of one step as an affine map of the block coordinates:
 /// G_t(x) = Σ K_{t,b} uv_b + g₀_t.
@@ -57,13 +67,15 @@ pub(crate) fn affine_torque(task: &Task, layout: &Layout, z: &[f64], t: usize) -
     AffineTorque { terms, g0 }
 }
 
-/// Solves the x-update; returns the new coordinates of every block.
+/// Solves the x-update with pinches held `pinch_height` of the way up their regions (0: no
+/// such rows); returns the new coordinates of every block.
 pub(crate) fn solve(
     task: &Task,
     layout: &Layout,
     z: &[f64],
     u: &[Vector3<f64>],
     rho: f64,
+    pinch_height: f64,
     tolerance: f64,
 ) -> Result<Vec<Point2<f64>>, SubproblemFailure> {
     let nb = layout.blocks.len();
@@ -77,7 +89,10 @@ pub(crate) fn solve(
     };
     cost.lever_cost(task, layout);
     cost.torque_penalty(task, layout, z, u, rho);
-    let bounds = region_bounds(task, layout);
+    let mut bounds = region_bounds(task, layout);
+    if pinch_height > 0.0 {
+        pinch_rows(task, layout, pinch_height, &mut bounds);
+    }
     let m = bounds.b.len();
     let problem = Conic {
         p: cost.p.into_csc(n, n),
@@ -158,6 +173,47 @@ fn region_bounds(task: &Task, layout: &Layout) -> Rows {
         }
     }
     rows
+}
+
+/// The rows ẑ·R_t(c + T uv_b) − η ẑ_top ≥ 0 of every finger block at the steps where fingers
+/// alone hold the object, for regions that reach above the centre of mass there (a region
+/// wholly at or below it supports the object from below and gets none).
+/// Equal rows (a block's steps while the object only translates) are written once: repeated
+/// rows make clarabel's interior point fail numerically.
+fn pinch_rows(task: &Task, layout: &Layout, share: f64, rows: &mut Rows) {
+    let mut written = std::collections::HashSet::new();
+    for (b, block) in layout.blocks.iter().enumerate() {
+        let region = task.region(block.region).expect("checked sequence");
+        for t in block.steps.clone() {
+            let s = &layout.steps[t];
+            if !s.ground.is_empty() || s.fingers.len() < 2 {
+                continue;
+            }
+            let centre = UP.dot(&layout.lever(task, b, &Point2::origin(), t));
+            let slope = UP.transpose() * layout.lever_jacobian(task, b, t);
+            let reach = slope[0].abs() * region.half_size[0] + slope[1].abs() * region.half_size[1];
+            let top = centre + reach;
+            if top <= 0.0 {
+                continue;
+            }
+            // s = (centre − η top) + slope · uv ≥ 0, as s = b − A uv.
+            let rhs = centre - share * top;
+            let bits = [
+                b as u64,
+                slope[0].to_bits(),
+                slope[1].to_bits(),
+                rhs.to_bits(),
+            ];
+            if !written.insert(bits) {
+                continue;
+            }
+            let row = rows.next();
+            for i in 0..2 {
+                rows.a.push(row, 2 * b + i, -slope[i]);
+            }
+            rows.b.push(rhs);
+        }
+    }
 }
 
 /// The block coordinates from the solver's answer, clamped onto their regions: interior-point
