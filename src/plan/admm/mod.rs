@@ -86,6 +86,10 @@ pub struct AdmmSettings {
     /// Least normal force of every ground contact [N] (default 1, chosen from simulations;
     /// 0 is the paper's problem).
     pub min_ground_normal: f64,
+    /// The ground floors of a step together take at most this share of the vertical force
+    /// its contacts must supply (default 0.85, which leaves the 0.5 kg cube's 1 N floors as
+    /// they are): a light object is not pressed down by the fingers to meet them.
+    pub ground_floor_share: f64,
     /// Bound on every component of a finger force [N] (default 10).
     pub max_force: f64,
     /// Where fingers alone hold the object (no ground contact, two fingers or more), every
@@ -123,6 +127,7 @@ impl Default for AdmmSettings {
             location_tolerance: 1e-5,
             friction_margin: 0.3,
             min_ground_normal: 1.0,
+            ground_floor_share: 0.85,
             max_force: 10.0,
             pinch_height: 0.5,
             solver_tolerance: 1e-8,
@@ -161,6 +166,9 @@ impl AdmmSettings {
             "must be in [0, 1)",
         )?;
         non_negative("min_ground_normal", self.min_ground_normal)?;
+        let share = self.ground_floor_share;
+        let valid = share > 0.0 && share <= 1.0;
+        require("ground_floor_share", share, valid, "must be in (0, 1]")?;
         positive("max_force", self.max_force)?;
         let h = self.pinch_height;
         require(

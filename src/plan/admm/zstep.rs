@@ -294,7 +294,8 @@ impl Qp {
     fn force_terms(&mut self, task: &Task, s: &StepVars, t: usize, settings: &AdmmSettings) {
         self.force_cost(s, settings.ground_force_weight);
         self.force_balance(s, task.wrenches[t].force);
-        self.force_bounds(s, settings);
+        let floor = ground_floor(settings, task.wrenches[t].force.z, s.slots.ground.len());
+        self.force_bounds(s, settings, floor);
         let narrow = 1.0 - settings.friction_margin;
         let mu = Friction {
             finger: narrow * task.object.mu,
@@ -356,8 +357,8 @@ impl Qp {
         self.zero.b.extend(f_des.iter());
     }
 
-    /// Finger force bounds and ground normal floors: s = b − A z ≥ 0.
-    fn force_bounds(&mut self, s: &StepVars, settings: &AdmmSettings) {
+    /// Finger force bounds and ground normal floors `floor`: s = b − A z ≥ 0.
+    fn force_bounds(&mut self, s: &StepVars, settings: &AdmmSettings, floor: f64) {
         let rows = &mut self.nonneg;
         for f in &s.slots.fingers {
             for i in 0..3 {
@@ -369,12 +370,12 @@ impl Qp {
         }
         for g in &s.slots.ground {
             // A sticking contact's cone already implies f_z ≥ 0.
-            if g.sliding.is_none() && settings.min_ground_normal == 0.0 {
+            if g.sliding.is_none() && floor == 0.0 {
                 continue;
             }
             let normal = s.local(g.var) + if g.sliding.is_some() { 0 } else { 2 };
             rows.a.push(rows.next(), normal, -1.0);
-            rows.b.push(-settings.min_ground_normal);
+            rows.b.push(-floor);
         }
     }
 
@@ -426,6 +427,20 @@ impl Qp {
             a: a.into_csc(m0 + m1 + m2, n),
             b,
             cones,
+        }
+    }
+}
+
+/// The least normal force of each of a step's `contacts` ground contacts: `min_ground_normal`,
+/// but all of them together at most `ground_floor_share` of the vertical force `lift` [N] the
+/// step needs from its contacts. Floors above an object's weight would make the fingers press
+/// it down, which no sequence asked for (a light object held by one finger from above its
+/// centre could then not balance the torque of that push).
+fn ground_floor(settings: &AdmmSettings, lift: f64, contacts: usize) -> f64 {
+    match contacts {
+        0 => 0.0,
+        n => {
+            (settings.min_ground_normal).min(settings.ground_floor_share * lift.max(0.0) / n as f64)
         }
     }
 }
@@ -663,7 +678,12 @@ mod tests {
         let mut rows = DenseRows::default();
         let narrow = 1.0 - settings.friction_margin;
         let mu = task.object.mu * narrow;
-        let floor = settings.min_ground_normal;
+        // The floor written out again: min(f_min, share · f_z / contacts).
+        let contacts = s.ground.len().max(1) as f64;
+        let lift = task.wrenches[t].force.z.max(0.0);
+        let floor = settings
+            .min_ground_normal
+            .min(settings.ground_floor_share * lift / contacts);
         for f in &s.fingers {
             for i in 0..3 {
                 rows.nonneg
