@@ -43,6 +43,12 @@ for seg in 2 4 6 8; do
   done
 done
 
+# The working tree's copies: the paper's problem also has its pinches anywhere (a setting
+# that REV may not know).
+mkdir -p "$work/scen-new"
+cp "$work"/scen/*.toml "$work/scen-new/"
+for x in S SC R L P; do printf 'pinch_height = 0.0\n' >> "$work/scen-new/$x.paper.toml"; done
+
 # REV's searches, every evaluated sequence kept.
 for f in "$work"/scen/*.toml; do
   name=$(basename "$f" .toml)
@@ -81,7 +87,8 @@ def record(e):
             "iterations": e["admm_iterations"]}
 
 def evaluate(binary, scen, text):
-    out = subprocess.run([f"{work}/{binary}", "evaluate", f"{work}/scen/{scen}.toml",
+    folder = "scen" if binary == "old" else "scen-new"
+    out = subprocess.run([f"{work}/{binary}", "evaluate", f"{work}/{folder}/{scen}.toml",
                           "--sequence", text, "--json"], capture_output=True, text=True)
     e = json.loads(out.stdout)["evaluation"]
     return dict(record(e), time_s=e["wall_time_s"], distance=e["distance"])
@@ -97,7 +104,7 @@ replayed = []  # (row, new in-order record)
 for scen, seqs in searches.items():
     path = f"{work}/{scen}.sequences"
     open(path, "w").write("\n".join(seqs) + "\n")
-    out = subprocess.run([f"{work}/new", "evaluate", f"{work}/scen/{scen}.toml", "--sequences",
+    out = subprocess.run([f"{work}/new", "evaluate", f"{work}/scen-new/{scen}.toml", "--sequences",
                           path, "--json"], capture_output=True, text=True, check=True)
     for text, line in zip(seqs, out.stdout.splitlines()):
         e = json.loads(line)
