@@ -7,7 +7,7 @@ use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::PolicyValue;
 use crate::pool;
 use crate::record::{RecordError, Recorder};
-use crate::scenario::{Inputs, Scenario, ScenarioError};
+use crate::scenario::{GoalTask, Inputs, Judgement, Loaded, MotionSearch, Scenario, ScenarioError};
 use crate::sim::execute::{Execution, ExecutionInputs, execute};
 use crate::sim::{Backend, Scene, SimError};
 use serde::{Deserialize, Serialize};
@@ -99,6 +99,12 @@ pub struct TaskResult {
     pub realtime_factor: f64,
     /// The recording, if one was written.
     pub recording: Option<PathBuf>,
+    /// A goal-only task's motion search (absent for a task with a motion).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<MotionSearch>,
+    /// Where the found motion was written as an ordinary scenario.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion_file: Option<PathBuf>,
 }
 
 /// The format tag of the results lines this version writes and reads.
@@ -318,7 +324,136 @@ impl TaskResult {
             sim_time_s: execution.map_or(0.0, |e| e.wall_time_s),
             realtime_factor: execution.map_or(0.0, |e| e.realtime_factor),
             recording: r.recording.clone(),
+            motion: None,
+            motion_file: None,
         }
+    }
+
+    /// The line of a goal-only task for which no motion was planned: its search's totals.
+    fn without_motion(goal: &GoalTask, backend: Backend, search: MotionSearch) -> Self {
+        Self {
+            task: goal.name.clone(),
+            scenario: goal.path.clone(),
+            backend,
+            status: match search.unreachable {
+                Some(_) => SearchStatus::NoLegalSequence,
+                None => search
+                    .tried
+                    .iter()
+                    .any(|t| t.outcome.starts_with("BudgetExhausted"))
+                    .then_some(SearchStatus::BudgetExhausted)
+                    .unwrap_or(SearchStatus::NoLegalSequence),
+            },
+            evaluations: search.evaluations,
+            feasible_plans: 0,
+            plans_executed: 0,
+            accepted: false,
+            sequence: None,
+            plan_time_s: search.tried.iter().map(|t| t.plan_time_s).sum(),
+            plan_error: None,
+            sim_error: None,
+            dropped: false,
+            tipped: false,
+            tracking_rms_m: None,
+            sim_time_s: 0.0,
+            realtime_factor: 0.0,
+            recording: None,
+            motion: Some(search),
+            motion_file: None,
+        }
+    }
+}
+
+/// Plans and proves the scenario file `path` of either kind (see [`run_scenario`] and
+/// [`run_goal`]); `tune` adjusts every scenario before it is planned (search overrides).
+/// A goal-only task's found motion is written to `motion_out` as an ordinary scenario.
+pub fn run_path(
+    path: &Path,
+    policy: &dyn PolicyValue,
+    backend: Backend,
+    record: Option<&Path>,
+    motion_out: Option<&Path>,
+    tune: &dyn Fn(&mut Scenario),
+) -> Result<RunOutput, RunError> {
+    match Loaded::load(path)? {
+        Loaded::Motion(mut scenario) => {
+            tune(&mut scenario);
+            run_scenario(&scenario, path, policy, backend, record)
+        }
+        Loaded::Goal(goal) => run_goal(&goal, policy, backend, record, motion_out, tune),
+    }
+}
+
+/// A goal-only task: its motion searched with the whole run as the oracle (each candidate
+/// motion planned and its feasible plans proved in simulation, [`run_scenario`]), until a
+/// motion is planned and its execution accepted. The kept motion is the accepted one, else the
+/// planned one whose execution ended closest to the goal; it is recorded to `record` and
+/// written to `motion_out`. The result's evaluations and plan time are the whole search's.
+pub fn run_goal(
+    goal: &GoalTask,
+    policy: &dyn PolicyValue,
+    backend: Backend,
+    record: Option<&Path>,
+    motion_out: Option<&Path>,
+    tune: &dyn Fn(&mut Scenario),
+) -> Result<RunOutput, RunError> {
+    let (search, kept) = goal.search(|candidate| {
+        let mut scenario = candidate.clone();
+        tune(&mut scenario);
+        let out = run_scenario(&scenario, &goal.path, policy, backend, None)?;
+        let judgement = judge(&out);
+        Ok::<_, RunError>(((scenario, out), judgement))
+    })?;
+    let Some(kept) = kept else {
+        return Ok(RunOutput {
+            result: TaskResult::without_motion(goal, backend, search),
+            plan: None,
+            execution: None,
+            first_sim_error: None,
+        });
+    };
+    let (scenario, mut out) = kept.result;
+    if let (Some(file), Some(plan)) = (record, &out.plan) {
+        out.result.recording = Some(record_kept(&scenario, plan, backend, file)?);
+    }
+    if let Some(file) = motion_out {
+        let text = goal.motion_toml(&kept.candidate)?;
+        crate::atomic::write(file, text.as_bytes()).map_err(|source| RunError::Io {
+            file: file.to_path_buf(),
+            source,
+        })?;
+        out.result.motion_file = Some(file.to_path_buf());
+    }
+    out.result.evaluations = search.evaluations;
+    out.result.plan_time_s = search.tried.iter().map(|t| t.plan_time_s).sum();
+    out.result.motion = Some(search);
+    Ok(out)
+}
+
+/// What a run says of its motion: planned when the search found a feasible plan, accepted
+/// when that plan's execution was accepted as well.
+fn judge(out: &RunOutput) -> Judgement {
+    let r = &out.result;
+    let planned = r.status == SearchStatus::Found;
+    let simulated = match r.sim_error {
+        Some([cm, deg]) => format!("simulated {cm:.2} cm, {deg:.2} deg"),
+        None => "not simulated".into(),
+    };
+    Judgement {
+        planned,
+        accepted: planned && r.accepted,
+        evaluations: r.evaluations,
+        plan_time_s: r.plan_time_s,
+        score: out
+            .execution
+            .as_ref()
+            .map_or(f64::INFINITY, |e| e.final_error.distance),
+        outcome: format!(
+            "{:?} after {} evaluations; {simulated}{}",
+            r.status,
+            r.evaluations,
+            if planned && !r.accepted { " (not accepted)" } else { "" }
+        ),
     }
 }
 
@@ -475,10 +610,18 @@ pub fn run_suite(
         let record = options
             .record
             .then(|| options.out.join(format!("{}.rrd", file_stem(path))));
-        Scenario::load(path)
-            .map_err(RunError::from)
-            .and_then(|s| run_scenario(&s, path, policy, options.backend, record.as_deref()))
-            .map(|o| o.result)
+        let motion = options
+            .out
+            .join(format!("{}.motion.toml", file_stem(path)));
+        run_path(
+            path,
+            policy,
+            options.backend,
+            record.as_deref(),
+            Some(&motion),
+            &|_| {},
+        )
+        .map(|o| o.result)
     };
     pool::run(&todo, options.threads, work, |k, result| {
         let i = todo[k];

@@ -32,6 +32,9 @@ pub struct RunArgs {
     search: SearchArgs,
     #[command(flatten)]
     sim: SimArgs,
+    /// For a goal-only scenario: write the motion found here, as an ordinary scenario file.
+    #[arg(long)]
+    motion_out: Option<PathBuf>,
 }
 
 impl RunArgs {
@@ -41,8 +44,10 @@ impl RunArgs {
             search: self.search.options(),
             backend: self.sim.backend,
             record: self.sim.record,
+            motion_out: self.motion_out,
         })?;
         if self.sim.json {
+            // A goal-only task's motion search is in `result.motion`.
             let value = serde_json::json!({
                 "result": output.result,
                 "plan": output.plan,

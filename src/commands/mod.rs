@@ -119,7 +119,12 @@ pub struct SearchOptions {
 impl SearchOptions {
     /// The problem's search settings with these overrides, validated.
     pub fn settings(&self, problem: &Problem) -> Result<MctsSettings, CommandError> {
-        let mut s = problem.settings().mcts.clone();
+        self.overridden(&problem.settings().mcts)
+    }
+
+    /// `settings` with these overrides, validated.
+    pub fn overridden(&self, settings: &MctsSettings) -> Result<MctsSettings, CommandError> {
+        let mut s = settings.clone();
         if let Some(seed) = self.seed {
             s.seed = seed;
         }

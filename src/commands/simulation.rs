@@ -7,10 +7,10 @@ use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::Uniform;
 use crate::record::Recorder;
 use crate::report::cross;
-use crate::scenario::{Scenario, Suite};
+use crate::scenario::{Loaded, Scenario, Suite};
 use crate::sim::Backend;
 use crate::sim::execute::Execution;
-use crate::suite::{RunOutput, TaskResult, execute_plan, run_scenario};
+use crate::suite::{RunOutput, TaskResult, execute_plan, run_goal, run_scenario};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -25,22 +25,41 @@ pub struct RunOptions {
     pub backend: Backend,
     /// A Rerun recording of the kept plan and its execution.
     pub record: Option<PathBuf>,
+    /// Where a goal-only scenario's found motion is written as an ordinary scenario.
+    pub motion_out: Option<PathBuf>,
 }
 
 /// Plans with the search (settings overridden as asked) and executes the feasible plans until
-/// one is accepted (see [`run_scenario`]).
+/// one is accepted (see [`run_scenario`]); a goal-only scenario's motion is searched first
+/// (see [`run_goal`]).
 pub fn run(o: &RunOptions) -> Result<RunOutput, CommandError> {
-    let mut scenario = Scenario::load(&o.scenario)?;
-    let settings = o.search.settings(&scenario.problem)?;
-    scenario.problem.settings_mut().mcts = settings;
-    let policy = guide(o.search.model.as_deref(), &[&scenario.problem])?;
-    Ok(run_scenario(
-        &scenario,
-        &o.scenario,
-        policy.as_ref(),
-        o.backend,
-        o.record.as_deref(),
-    )?)
+    match Loaded::load(&o.scenario)? {
+        Loaded::Motion(mut scenario) => {
+            let settings = o.search.settings(&scenario.problem)?;
+            scenario.problem.settings_mut().mcts = settings;
+            let policy = guide(o.search.model.as_deref(), &[&scenario.problem])?;
+            Ok(run_scenario(
+                &scenario,
+                &o.scenario,
+                policy.as_ref(),
+                o.backend,
+                o.record.as_deref(),
+            )?)
+        }
+        Loaded::Goal(goal) => {
+            let settings = o.search.overridden(&goal.planner().mcts)?;
+            let policy = guide(o.search.model.as_deref(), &[goal.probe()])?;
+            let tune = |s: &mut Scenario| s.problem.settings_mut().mcts = settings.clone();
+            Ok(run_goal(
+                &goal,
+                policy.as_ref(),
+                o.backend,
+                o.record.as_deref(),
+                o.motion_out.as_deref(),
+                &tune,
+            )?)
+        }
+    }
 }
 
 /// The lines `run` and `suite` print for a task.
@@ -61,7 +80,14 @@ impl fmt::Display for TaskResult {
             if self.dropped { ", dropped" } else { "" },
             if self.tipped { ", tipped over" } else { "" },
             if self.accepted { "" } else { " (not accepted)" }
-        )
+        )?;
+        if let Some(m) = &self.motion {
+            write!(f, "\n  {}", m.summary())?;
+        }
+        match &self.motion_file {
+            Some(p) => write!(f, "\n  motion written to {}", p.display()),
+            None => Ok(()),
+        }
     }
 }
 

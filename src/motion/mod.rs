@@ -1,6 +1,7 @@
 //! Desired object motions: the primitives, composites of them, SE(3) screw interpolation and
 //! the desired wrench.
 
+pub mod compose;
 mod primitive;
 pub mod se3;
 mod trajectory;

@@ -2,10 +2,12 @@
 //! that name the file and the field, suite files that list scenarios, and the digests of a
 //! scenario's files that resumed results are keyed on.
 
+mod goal;
 mod inputs;
 mod schema;
 mod suite;
 
+pub use goal::{Candidate, GoalSpec, GoalTask, Judgement, Kept, MotionSearch, MotionTried};
 pub use inputs::Inputs;
 pub use schema::{
     FingerBaseSpec, FingersSpec, GroundSpec, MAX_STEPS, MotionSpec, ObjectSpec, RandomMotionSpec,
@@ -37,6 +39,28 @@ impl Scenario {
     /// The task.
     pub fn task(&self) -> &Task {
         &self.problem.task
+    }
+}
+
+/// A scenario file as loaded: with a motion, or only a goal whose motion is to be searched.
+#[derive(Debug, Clone)]
+pub enum Loaded {
+    /// `[[motion.segment]]` or `[motion.random]`.
+    Motion(Box<Scenario>),
+    /// `[motion.goal]`.
+    Goal(Box<GoalTask>),
+}
+
+impl Loaded {
+    /// Reads and validates a scenario file of either kind.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let file = ScenarioFile::read(path)?;
+        match file.motion.goal.is_some() {
+            true => Ok(Self::Goal(Box::new(
+                file.into_goal_task(path)?.expect("the file has a goal"),
+            ))),
+            false => Ok(Self::Motion(Box::new(file.into_scenario(path)?))),
+        }
     }
 }
 

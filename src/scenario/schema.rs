@@ -181,6 +181,8 @@ pub struct MotionSpec {
     pub segment: Vec<SegmentSpec>,
     /// A random composite instead of explicit segments.
     pub random: Option<RandomMotionSpec>,
+    /// Only a goal pose: the motion is searched (see [`super::GoalTask`]).
+    pub goal: Option<super::GoalSpec>,
 }
 
 /// The longest motion a scenario may ask for, in steps (the paper's longest is 192; Table I here
@@ -245,12 +247,12 @@ fn require_each(
 }
 
 /// Any finite number.
-fn finite(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
+pub(super) fn finite(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
     require_each(file, field, values, |_| true, "")
 }
 
 /// Finite numbers above zero.
-fn positive(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
+pub(super) fn positive(file: &Path, field: &str, values: &[f64]) -> Result<(), ScenarioError> {
     require_each(file, field, values, |v| v > 0.0, "must be positive")
 }
 
@@ -329,7 +331,7 @@ impl ScenarioFile {
 
 impl ObjectSpec {
     /// The box, with its inertia from the box unless one is given.
-    fn build(&self, f: &Path) -> Result<BoxObject, ScenarioError> {
+    pub(super) fn build(&self, f: &Path) -> Result<BoxObject, ScenarioError> {
         // Objects a hand's fingers can hold: 1 mm to 2 m on a side, 1 g to 1000 kg.
         within(f, "object.size_m", &self.size_m, 1e-3..=2.0, "m")?;
         within(f, "object.mass_kg", &[self.mass_kg], 1e-3..=1e3, "kg")?;
@@ -349,7 +351,7 @@ impl ObjectSpec {
     }
 
     /// The start pose: as given, or resting on the ground at the origin.
-    fn start_pose(
+    pub(super) fn start_pose(
         &self,
         f: &Path,
         object: &BoxObject,
@@ -396,7 +398,7 @@ fn given_inertia(f: &Path, rows: &[[f64; 3]; 3]) -> Result<Matrix3<f64>, Scenari
 
 impl GroundSpec {
     /// The ground plane.
-    fn build(&self, f: &Path) -> Result<Ground, ScenarioError> {
+    pub(super) fn build(&self, f: &Path) -> Result<Ground, ScenarioError> {
         finite(f, "ground.height_m", &[self.height_m])?;
         non_negative(f, "ground.mu", &[self.mu])?;
         positive(f, "ground.contact_tolerance_m", &[self.contact_tolerance_m])?;
@@ -496,7 +498,8 @@ impl FingersSpec {
     }
 }
 
-fn lowest_vertex(object: &BoxObject, pose: &Isometry3<f64>) -> f64 {
+/// The height of the object's lowest corner at `pose`.
+pub(super) fn lowest_vertex(object: &BoxObject, pose: &Isometry3<f64>) -> f64 {
     object
         .vertices()
         .iter()
@@ -514,6 +517,14 @@ impl MotionSpec {
     ) -> Result<(Trajectory, Vec<Goal>), ScenarioError> {
         let timing = self.timing(f)?;
         self.check_length(f, &timing)?;
+        if self.goal.is_some() {
+            return Err(ScenarioError::invalid(
+                f,
+                "motion.goal",
+                "a goal-only scenario has no motion yet: `plan`, `run`, `suite` and `inspect` \
+                 search it, this command needs [[motion.segment]] entries",
+            ));
+        }
         let goals = match (&self.random, self.segment.is_empty()) {
             (Some(_), false) => {
                 return Err(ScenarioError::invalid(
@@ -539,7 +550,7 @@ impl MotionSpec {
     }
 
     /// The time step and the segment and mode lengths.
-    fn timing(&self, f: &Path) -> Result<Timing, ScenarioError> {
+    pub(super) fn timing(&self, f: &Path) -> Result<Timing, ScenarioError> {
         // A time step the integration and the finite differences of the motion stay accurate at.
         within(f, "motion.dt_s", &[self.dt_s], 1e-3..=10.0, "s")?;
         if self.mode_steps == 0 {
