@@ -442,6 +442,7 @@ fn judge(out: &RunOutput) -> Judgement {
     Judgement {
         planned,
         accepted: planned && r.accepted,
+        exhausted: r.status == SearchStatus::NoLegalSequence,
         evaluations: r.evaluations,
         plan_time_s: r.plan_time_s,
         score: out
@@ -452,7 +453,11 @@ fn judge(out: &RunOutput) -> Judgement {
             "{:?} after {} evaluations; {simulated}{}",
             r.status,
             r.evaluations,
-            if planned && !r.accepted { " (not accepted)" } else { "" }
+            if planned && !r.accepted {
+                " (not accepted)"
+            } else {
+                ""
+            }
         ),
     }
 }
@@ -610,9 +615,7 @@ pub fn run_suite(
         let record = options
             .record
             .then(|| options.out.join(format!("{}.rrd", file_stem(path))));
-        let motion = options
-            .out
-            .join(format!("{}.motion.toml", file_stem(path)));
+        let motion = options.out.join(format!("{}.motion.toml", file_stem(path)));
         run_path(
             path,
             policy,

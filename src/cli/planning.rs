@@ -5,7 +5,6 @@ use dexplan::commands::planning::{
     EvaluateManyOptions, EvaluateOptions, PlanOptions, PlanOutputs, evaluate, evaluate_many,
     inspect, plan_scenario,
 };
-use dexplan::plan::mcts::SearchStatus;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -162,6 +161,9 @@ pub struct PlanArgs {
     search: SearchArgs,
     #[command(flatten)]
     output: PlanOutputArgs,
+    /// For a goal-only scenario: write the motion found here, as an ordinary scenario file.
+    #[arg(long)]
+    motion_out: Option<PathBuf>,
 }
 
 impl PlanArgs {
@@ -171,15 +173,19 @@ impl PlanArgs {
             scenario: self.scenario,
             search: self.search.options(),
             outputs: self.output.outputs(),
+            motion_out: self.motion_out,
         })?;
-        if self.output.json {
-            println!("{}", serde_json::to_string_pretty(&report.outcome)?);
-        } else {
+        if !self.output.json {
             print!("{report}");
+        } else if report.motion.is_some() {
+            // A goal-only task: the motion search and the kept motion's outcome.
+            println!("{}", serde_json::to_string_pretty(&report)?);
+        } else {
+            println!("{}", serde_json::to_string_pretty(&report.outcome)?);
         }
-        Ok(match report.outcome.status {
-            SearchStatus::Found => ExitCode::SUCCESS,
-            _ => ExitCode::from(1),
+        Ok(match report.found() {
+            true => ExitCode::SUCCESS,
+            false => ExitCode::from(1),
         })
     }
 }

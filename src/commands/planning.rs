@@ -1,22 +1,103 @@
 //! `inspect`, `evaluate` and `plan`: a task mode by mode, one contact sequence scored, and the
 //! contact search.
 
-use super::{CommandError, SearchOptions, guide, record_plan, scenario_paths, write_plan};
+use super::{
+    CommandError, SearchOptions, guide, record_plan, scenario_paths, write_file, write_plan,
+};
 use crate::inspect::InspectReport;
-use crate::plan::mcts::{EvaluatedSequence, SearchOutcome, plan};
+use crate::plan::mcts::{EvaluatedSequence, SearchOutcome, SearchStatus, plan};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::score::score_sequence;
 use crate::plan::sequence::ContactSequence;
-use crate::scenario::Scenario;
+use crate::scenario::{GoalTask, Judgement, Loaded, MotionSearch, Scenario};
+use serde::Serialize;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// What `inspect` says of one scenario file.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum Inspected {
+    /// A task with a motion, mode by mode.
+    Task(Box<InspectReport>),
+    /// A goal-only task: the goal and the candidate motions in the order they are tried.
+    Goal(GoalReport),
+}
+
+/// A goal-only task before its motion search (nothing is planned).
+#[derive(Debug, Clone, Serialize)]
+pub struct GoalReport {
+    /// Task name.
+    pub name: String,
+    /// Goal position [m].
+    pub goal_position: [f64; 3],
+    /// Goal orientation, rotation vector [deg].
+    pub goal_rotation_deg: [f64; 3],
+    /// The candidate motions with their static steps per segment, in search order.
+    pub candidates: Vec<(String, usize)>,
+    /// Why no motion of the allowed primitives reaches the goal.
+    pub unreachable: Option<String>,
+}
+
 /// The reports of every scenario in `paths` (suite files expanded).
-pub fn inspect(paths: &[PathBuf]) -> Result<Vec<InspectReport>, CommandError> {
+pub fn inspect(paths: &[PathBuf]) -> Result<Vec<Inspected>, CommandError> {
     scenario_paths(paths)?
         .iter()
-        .map(|p| Ok(InspectReport::new(&Scenario::load(p)?.problem)))
+        .map(|p| {
+            Ok(match Loaded::load(p)? {
+                Loaded::Motion(s) => Inspected::Task(Box::new(InspectReport::new(&s.problem))),
+                Loaded::Goal(g) => Inspected::Goal(GoalReport::of(&g)),
+            })
+        })
         .collect()
+}
+
+impl GoalReport {
+    fn of(g: &GoalTask) -> Self {
+        let (candidates, unreachable) = match g.candidates() {
+            Ok(c) => (
+                c.iter()
+                    .map(|c| (c.composition.to_string(), c.static_steps))
+                    .collect(),
+                None,
+            ),
+            Err(why) => (Vec::new(), Some(why)),
+        };
+        Self {
+            name: g.name.clone(),
+            goal_position: g.goal.translation.vector.into(),
+            goal_rotation_deg: g.goal.rotation.scaled_axis().map(f64::to_degrees).into(),
+            candidates,
+            unreachable,
+        }
+    }
+}
+
+impl fmt::Display for Inspected {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let g = match self {
+            Inspected::Task(r) => return write!(f, "{r}"),
+            Inspected::Goal(g) => g,
+        };
+        let [x, y, z] = g.goal_position;
+        let [a, b, c] = g.goal_rotation_deg;
+        writeln!(
+            f,
+            "task {}: goal only, position [{x:.4}, {y:.4}, {z:.4}] m, rotation [{a:.2}, {b:.2}, {c:.2}] deg",
+            g.name
+        )?;
+        if let Some(why) = &g.unreachable {
+            return writeln!(f, "  unreachable: {why}");
+        }
+        writeln!(
+            f,
+            "  candidate motions in search order (static steps per segment):"
+        )?;
+        for (i, (motion, statics)) in g.candidates.iter().enumerate() {
+            writeln!(f, "  {:>3}  {motion} ({statics})", i + 1)?;
+        }
+        Ok(())
+    }
 }
 
 /// Where a planning command writes its plan.
@@ -127,12 +208,15 @@ pub struct WrittenFiles {
     pub plan: Option<PathBuf>,
     /// The recording.
     pub recording: Option<PathBuf>,
+    /// A goal-only task's found motion, as a scenario file.
+    pub motion: Option<PathBuf>,
 }
 
 impl fmt::Display for WrittenFiles {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         written(f, "plan", self.plan.as_deref())?;
-        written(f, "recording", self.recording.as_deref())
+        written(f, "recording", self.recording.as_deref())?;
+        written(f, "motion", self.motion.as_deref())
     }
 }
 
@@ -148,6 +232,7 @@ fn write_outputs(
     Ok(WrittenFiles {
         plan: outputs.plan.clone(),
         recording: record_plan(outputs.record.as_deref(), scenario, plan)?,
+        motion: None,
     })
 }
 
@@ -197,39 +282,115 @@ pub struct PlanOptions {
     pub search: SearchOptions,
     /// What to write.
     pub outputs: PlanOutputs,
+    /// Where a goal-only scenario's found motion is written as an ordinary scenario.
+    pub motion_out: Option<PathBuf>,
 }
 
 /// A search's outcome and the files written.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct PlanReport {
     /// Task name.
     pub task: String,
-    /// The search's outcome (status, statistics, every evaluated sequence, the plan).
-    pub outcome: SearchOutcome,
+    /// The search's outcome (status, statistics, every evaluated sequence, the plan); for a
+    /// goal-only task the outcome of the motion kept, none if no motion was planned.
+    pub outcome: Option<SearchOutcome>,
+    /// A goal-only task's motion search, with the contact planner as its oracle.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motion: Option<MotionSearch>,
     /// The files written.
+    #[serde(skip)]
     pub written: WrittenFiles,
 }
 
-/// Runs PVMCTS on the scenario (SPEC §4) and writes the plan found.
+impl PlanReport {
+    /// A feasible plan was found.
+    pub fn found(&self) -> bool {
+        self.outcome
+            .as_ref()
+            .is_some_and(|o| o.status == SearchStatus::Found)
+    }
+}
+
+/// Runs PVMCTS on the scenario (SPEC §4) and writes the plan found. A goal-only scenario's
+/// motion is searched first, each candidate motion planned until one has a feasible plan.
 pub fn plan_scenario(o: &PlanOptions) -> Result<PlanReport, CommandError> {
-    let scenario = Scenario::load(&o.scenario)?;
+    let goal = match Loaded::load(&o.scenario)? {
+        Loaded::Motion(scenario) => return plan_motion(o, &scenario),
+        Loaded::Goal(goal) => goal,
+    };
+    let settings = o.search.overridden(&goal.planner().mcts)?;
+    let policy = guide(o.search.model.as_deref(), &[goal.probe()])?;
+    let (search, kept) = goal.search(|scenario| {
+        let outcome = plan(&scenario.problem, policy.as_ref(), &settings);
+        let found = outcome.status == SearchStatus::Found;
+        let judgement = Judgement {
+            planned: found,
+            accepted: found,
+            exhausted: outcome.status == SearchStatus::NoLegalSequence,
+            evaluations: outcome.evaluations,
+            plan_time_s: outcome.times.total,
+            score: f64::INFINITY,
+            outcome: format!(
+                "{:?} after {} evaluations",
+                outcome.status, outcome.evaluations
+            ),
+        };
+        Ok::<_, CommandError>((outcome, judgement))
+    })?;
+    let mut written = WrittenFiles::default();
+    let outcome = match kept {
+        None => None,
+        Some(k) => {
+            if let Some(p) = &k.result.plan {
+                written = write_outputs(&o.outputs, &k.scenario, p)?;
+            }
+            if let Some(path) = &o.motion_out {
+                write_file(path, &goal.motion_toml(&k.candidate)?)?;
+                written.motion = Some(path.clone());
+            }
+            Some(k.result)
+        }
+    };
+    Ok(PlanReport {
+        task: goal.name.clone(),
+        outcome,
+        motion: Some(search),
+        written,
+    })
+}
+
+/// Plans a scenario with a motion.
+fn plan_motion(o: &PlanOptions, scenario: &Scenario) -> Result<PlanReport, CommandError> {
     let settings = o.search.settings(&scenario.problem)?;
     let policy = guide(o.search.model.as_deref(), &[&scenario.problem])?;
     let outcome = plan(&scenario.problem, policy.as_ref(), &settings);
     let written = match &outcome.plan {
-        Some(p) => write_outputs(&o.outputs, &scenario, p)?,
+        Some(p) => write_outputs(&o.outputs, scenario, p)?,
         None => WrittenFiles::default(),
     };
     Ok(PlanReport {
         task: scenario.task().name.clone(),
-        outcome,
+        outcome: Some(outcome),
+        motion: None,
         written,
     })
 }
 
 impl fmt::Display for PlanReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let o = &self.outcome;
+        if let Some(m) = &self.motion {
+            writeln!(f, "{}: {}", self.task, m.summary())?;
+            for t in &m.tried {
+                writeln!(
+                    f,
+                    "  tried {} ({} static steps): {}",
+                    t.motion, t.static_steps, t.outcome
+                )?;
+            }
+        }
+        let Some(o) = &self.outcome else {
+            return write!(f, "{}", self.written);
+        };
         let t = &o.times;
         writeln!(
             f,

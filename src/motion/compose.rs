@@ -448,6 +448,12 @@ fn names(ps: &[Primitive]) -> String {
     format!("[{}]", n.join(", "))
 }
 
+/// `[x, y, z]` with one decimal, −0.0 written as 0.0.
+fn triple(v: Vector3<f64>) -> String {
+    let c = v.map(|x| if x.abs() < 0.05 { 0.0 } else { x });
+    format!("[{:.1}, {:.1}, {:.1}]", c.x, c.y, c.z)
+}
+
 impl fmt::Display for Composition {
     /// `turn then slide: R 0,0,0 cm z+60.0°; S 0,6.0,0 cm`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -456,17 +462,11 @@ impl fmt::Display for Composition {
             let sep = if i == 0 { " " } else { "; " };
             write!(f, "{sep}{:?}", g.primitive)?;
             if let Some(o) = g.offset.filter(|o| o.norm() >= TINY_M) {
-                write!(
-                    f,
-                    " [{:.1}, {:.1}, {:.1}] cm",
-                    o.x * 100.0,
-                    o.y * 100.0,
-                    o.z * 100.0
-                )?;
+                write!(f, " {} cm", triple(o * 100.0))?;
             }
             let r = g.rotation.map(f64::to_degrees);
             if r.norm() >= TINY_RAD.to_degrees() {
-                write!(f, " [{:.1}, {:.1}, {:.1}]°", r.x, r.y, r.z)?;
+                write!(f, " {}°", triple(r))?;
             }
         }
         Ok(())

@@ -85,6 +85,8 @@ pub struct Judgement {
     pub planned: bool,
     /// The motion is accepted: the search stops here.
     pub accepted: bool,
+    /// The contact search evaluated every legal sequence and none was feasible.
+    pub exhausted: bool,
     /// Evaluations the contact search used.
     pub evaluations: usize,
     /// Wall time of the contact search [s].
@@ -238,7 +240,10 @@ impl GoalSpec {
             }
             None => start.rotation,
         };
-        Ok(Isometry3::from_parts(Translation3::from(position), rotation))
+        Ok(Isometry3::from_parts(
+            Translation3::from(position),
+            rotation,
+        ))
     }
 
     /// Primitives, segment and motion counts and the time limit.
@@ -321,7 +326,11 @@ impl GoalTask {
             };
             for s in statics {
                 let duration = c.segments.len() as f64 * (s + t.moving_steps) as f64 * t.dt;
-                if self.spec.time_limit_s.is_some_and(|limit| duration > limit + 1e-9) {
+                if self
+                    .spec
+                    .time_limit_s
+                    .is_some_and(|limit| duration > limit + 1e-9)
+                {
                     too_long.get_or_insert(duration);
                     continue;
                 }
@@ -381,7 +390,11 @@ impl GoalTask {
             .entry("motion")
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         let toml::Value::Table(motion) = motion else {
-            return Err(ScenarioError::invalid(&self.path, "motion", "is not a table"));
+            return Err(ScenarioError::invalid(
+                &self.path,
+                "motion",
+                "is not a table",
+            ));
         };
         motion.remove("goal");
         motion.insert("static_steps".into(), (c.static_steps as i64).into());
@@ -399,7 +412,8 @@ impl GoalTask {
 
     /// Runs the motion search: the candidates in order, each judged by `oracle` (which
     /// returns its own result with the judgement), until one is accepted or `max_motions`
-    /// were judged. Returns the record and the kept candidate with its scenario and result.
+    /// were judged; a composition whose contact search was exhausted is not tried again with
+    /// shorter static phases. Returns the record and the kept candidate with its scenario and result.
     pub fn search<T, E>(
         &self,
         mut oracle: impl FnMut(&Scenario) -> Result<(T, Judgement), E>,
@@ -422,7 +436,21 @@ impl GoalTask {
         };
         record.candidates = candidates.len();
         let mut kept: Option<(f64, Kept<T>)> = None;
-        for c in candidates.into_iter().take(self.spec.max_motions) {
+        // Compositions whose every contact sequence failed with static phases at least this
+        // long: a plan with shorter ones would be one of those, holding the extra static modes.
+        let mut exhausted: Vec<(Composition, usize)> = Vec::new();
+        let mut judged = 0;
+        for c in candidates {
+            if judged == self.spec.max_motions {
+                break;
+            }
+            let hopeless = exhausted
+                .iter()
+                .any(|(comp, s)| *comp == c.composition && c.static_steps <= *s);
+            if hopeless {
+                continue;
+            }
+            judged += 1;
             let steps = c.composition.segments.len() * (c.static_steps + self.timing.moving_steps);
             let mut tried = MotionTried {
                 motion: c.composition.to_string(),
@@ -444,6 +472,9 @@ impl GoalTask {
                 }
             };
             let (result, j) = oracle(&scenario)?;
+            if j.exhausted {
+                exhausted.push((c.composition.clone(), c.static_steps));
+            }
             record.evaluations += j.evaluations;
             tried.planned = j.planned;
             tried.accepted = j.accepted;
@@ -452,7 +483,11 @@ impl GoalTask {
             tried.outcome = j.outcome.clone();
             record.tried.push(tried);
             let index = record.tried.len() - 1;
-            let score = if j.accepted { f64::NEG_INFINITY } else { j.score };
+            let score = if j.accepted {
+                f64::NEG_INFINITY
+            } else {
+                j.score
+            };
             let better = j.planned && kept.as_ref().is_none_or(|(s, _)| score < *s);
             if better {
                 record.chosen = Some(index);
