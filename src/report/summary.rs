@@ -38,9 +38,51 @@ pub fn suite_markdown(name: &str, results: &[TaskResult], wall_s: f64, command: 
             r.realtime_factor
         );
     }
+    motions(&mut s, results);
     let _ = writeln!(
         s,
         "\nPlots: `pose_error.png`, `evaluations.png`, `time.png`. Raw results: `results.jsonl`."
     );
     s
+}
+
+/// The motion searches of the goal-only tasks, if there are any: the motion each found (or
+/// why none), how many motions were tried, and the whole search's evaluations and wall time
+/// (every tried motion planned and its plans simulated).
+fn motions(s: &mut String, results: &[TaskResult]) {
+    let goals: Vec<&TaskResult> = results.iter().filter(|r| r.motion.is_some()).collect();
+    if goals.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "\nGoal-only tasks: the motion search (evaluations and time of every motion tried, simulation included).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| task | motion found | motions tried | evals | search time [s] | motion file |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for r in goals {
+        let m = r.motion.as_ref().expect("filtered");
+        let found = match (m.chosen_motion(), &m.unreachable) {
+            (_, Some(why)) => format!("unreachable: {why}"),
+            (Some(t), None) => t.motion.clone(),
+            (None, None) => "none".into(),
+        };
+        let file = r
+            .motion_file
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map_or("–".into(), |n| format!("`{}`", n.to_string_lossy()));
+        let _ = writeln!(
+            s,
+            "| {} | {found} | {} of {} | {} | {:.1} | {file} |",
+            r.task,
+            m.tried.len(),
+            m.candidates,
+            m.evaluations,
+            m.time_s
+        );
+    }
 }
