@@ -2,7 +2,7 @@
 //! their lines kept as they finish, then the report, its plots and the worst variants'
 //! recordings; shards of one campaign joined into one report.
 
-use super::{CommandError, guide, load_all, write_file};
+use super::{CommandError, guide, load_problems, write_file};
 use crate::campaign::run::{
     CAMPAIGN_FORMAT, RunOptions, Shard, VariantLine, campaign_key, line_of, merge_lines,
     run_campaign, run_variant,
@@ -108,10 +108,10 @@ fn campaign_guide(
     model: Option<&Path>,
 ) -> Result<Box<dyn PolicyValue>, CommandError> {
     let bases = match model {
-        Some(_) => load_all(&c.bases)?,
+        Some(_) => load_problems(&c.bases)?,
         None => Vec::new(),
     };
-    let problems: Vec<_> = bases.iter().map(|s| &s.problem).collect();
+    let problems: Vec<_> = bases.iter().collect();
     guide(model, &problems)
 }
 

@@ -18,7 +18,7 @@ use crate::plan::sequence::SequenceError;
 use crate::record::{RecordError, Recorder};
 use crate::report::baseline::BaselineError;
 use crate::report::plots::PlotError;
-use crate::scenario::{Scenario, ScenarioError, Suite};
+use crate::scenario::{Loaded, Scenario, ScenarioError, Suite};
 use crate::settings::Invalid;
 use crate::sim::SimError;
 use crate::suite::RunError;
@@ -163,11 +163,15 @@ pub fn scenario_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>, CommandError> {
     Ok(out)
 }
 
-/// Loads every scenario of a list.
-fn load_all(paths: &[PathBuf]) -> Result<Vec<Scenario>, CommandError> {
+/// The planning problem of every scenario of a list, to check a model against: a goal-only
+/// scenario's is its task without a motion ([`crate::scenario::GoalTask::probe`]).
+fn load_problems(paths: &[PathBuf]) -> Result<Vec<Problem>, CommandError> {
     paths
         .iter()
-        .map(|p| Scenario::load(p).map_err(CommandError::from))
+        .map(|p| match Loaded::load(p)? {
+            Loaded::Motion(s) => Ok(s.problem),
+            Loaded::Goal(g) => Ok(g.probe().clone()),
+        })
         .collect()
 }
 

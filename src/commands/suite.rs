@@ -1,7 +1,7 @@
 //! `suite`: every scenario of a suite planned and executed, results kept as they finish, then
 //! the summary, the plots and (when asked) a new regression baseline.
 
-use super::{CommandError, at_least_one, guide, load_all, write_file};
+use super::{CommandError, at_least_one, guide, load_problems, write_file};
 use crate::report::baseline::Baseline;
 use crate::report::{plots, summary};
 use crate::scenario::Suite;
@@ -64,10 +64,10 @@ pub fn suite(
     // A model is checked against every scenario first; without one, a scenario that cannot
     // be loaded fails alone and the suite goes on.
     let scenarios = match c.model {
-        Some(_) => load_all(&suite.scenarios)?,
+        Some(_) => load_problems(&suite.scenarios)?,
         None => Vec::new(),
     };
-    let problems: Vec<_> = scenarios.iter().map(|s| &s.problem).collect();
+    let problems: Vec<_> = scenarios.iter().collect();
     let policy = guide(c.model.as_deref(), &problems)?;
     start_afresh(c)?;
     let started = Instant::now();

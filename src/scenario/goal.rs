@@ -46,6 +46,9 @@ fn default_max_motions() -> usize {
     8
 }
 
+/// A turn about the vertical past which another face of a box is nearest each finger [rad].
+const FACE_TURN_RAD: f64 = std::f64::consts::FRAC_PI_4 + 1e-9;
+
 /// The most segments a motion search composes: each is a full contact search.
 const MOST_SEGMENTS: usize = 12;
 
@@ -302,10 +305,12 @@ impl GoalTask {
         t.static_steps.max((2 * self.fingers + 1) * t.mode_steps)
     }
 
-    /// The candidate motions in the order they are tried: fewest segments first; a
-    /// multi-segment motion first with static phases long enough to regrasp, then with the
-    /// scenario's own. Motions over the time limit are left out. `Err` says why none reaches
-    /// the goal.
+    /// The candidate motions in the order they are tried: fewest segments first. A
+    /// multi-segment motion is tried with the scenario's static steps and with static phases
+    /// long enough to regrasp ([`GoalTask::regrasp_static_steps`]); the long ones first when
+    /// the object turns about the vertical by more than 45° before the last segment, since
+    /// then another face of the box (its faces are 90° apart) has come in front of each
+    /// finger. Motions over the time limit are left out. `Err` says why none reaches the goal.
     pub fn candidates(&self) -> Result<Vec<Candidate>, String> {
         let comps = compositions(
             &self.start,
@@ -316,21 +321,20 @@ impl GoalTask {
             &SegmentRanges::default(),
         )?;
         let t = &self.timing;
+        let long = self.regrasp_static_steps();
         let mut out = Vec::new();
         let mut too_long = None;
         for c in comps {
-            let long = self.regrasp_static_steps();
-            let statics = match c.segments.len() > 1 && long > t.static_steps {
-                true => vec![long, t.static_steps],
-                false => vec![t.static_steps],
+            let n = c.segments.len();
+            let turned: f64 = c.segments[..n - 1].iter().map(|g| g.rotation.z.abs()).sum();
+            let statics = match (n > 1 && long > t.static_steps, turned > FACE_TURN_RAD) {
+                (false, _) => vec![t.static_steps],
+                (true, true) => vec![long, t.static_steps],
+                (true, false) => vec![t.static_steps, long],
             };
             for s in statics {
-                let duration = c.segments.len() as f64 * (s + t.moving_steps) as f64 * t.dt;
-                if self
-                    .spec
-                    .time_limit_s
-                    .is_some_and(|limit| duration > limit + 1e-9)
-                {
+                let duration = n as f64 * (s + t.moving_steps) as f64 * t.dt;
+                if self.spec.time_limit_s.is_some_and(|limit| duration > limit + 1e-9) {
                     too_long.get_or_insert(duration);
                     continue;
                 }
