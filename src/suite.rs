@@ -335,14 +335,11 @@ impl TaskResult {
             task: goal.name.clone(),
             scenario: goal.path.clone(),
             backend,
-            status: match search.unreachable {
-                Some(_) => SearchStatus::NoLegalSequence,
-                None => search
-                    .tried
-                    .iter()
-                    .any(|t| t.outcome.starts_with("BudgetExhausted"))
-                    .then_some(SearchStatus::BudgetExhausted)
-                    .unwrap_or(SearchStatus::NoLegalSequence),
+            // No legal sequence when nothing could be tried or every contact search was
+            // exhausted; else some search ran out of budget.
+            status: match search.tried.iter().all(|t| t.exhausted) {
+                true => SearchStatus::NoLegalSequence,
+                false => SearchStatus::BudgetExhausted,
             },
             evaluations: search.evaluations,
             feasible_plans: 0,
@@ -384,13 +381,29 @@ pub fn run_path(
     }
 }
 
+/// [`run_goal`] in its own world.
+pub fn run_goal(
+    goal: &GoalTask,
+    policy: &dyn PolicyValue,
+    backend: Backend,
+    record: Option<&Path>,
+    motion_out: Option<&Path>,
+    tune: &dyn Fn(&mut Scenario),
+) -> Result<RunOutput, RunError> {
+    run_goal_in_world(goal, None, policy, backend, record, motion_out, tune)
+}
+
 /// A goal-only task: its motion searched with the whole run as the oracle (each candidate
 /// motion planned and its feasible plans proved in simulation, [`run_scenario`]), until a
 /// motion is planned and its execution accepted. The kept motion is the accepted one, else the
 /// planned one whose execution ended closest to the goal; it is recorded to `record` and
 /// written to `motion_out`. The result's evaluations and plan time are the whole search's.
-pub fn run_goal(
+/// With a `world` (a campaign's mismatch), the motion is searched and proved in the belief,
+/// then the kept motion is run as [`run_in_world`] runs a task (planned again, the same way,
+/// and its kept plan executed once in the world's version of the motion): that is the result.
+pub fn run_goal_in_world(
     goal: &GoalTask,
+    world: Option<&GoalTask>,
     policy: &dyn PolicyValue,
     backend: Backend,
     record: Option<&Path>,
@@ -413,7 +426,10 @@ pub fn run_goal(
         });
     };
     let (scenario, mut out) = kept.result;
-    if let (Some(file), Some(plan)) = (record, &out.plan) {
+    if let Some(world) = world {
+        let real = world.scenario(&kept.candidate)?;
+        out = run_in_world(&scenario, Some(&real), &goal.path, policy, backend, record)?;
+    } else if let (Some(file), Some(plan)) = (record, &out.plan) {
         out.result.recording = Some(record_kept(&scenario, plan, backend, file)?);
     }
     if let Some(file) = motion_out {

@@ -200,3 +200,53 @@ fn bad_goals_are_refused_naming_the_field_and_the_file() {
         "{err}"
     );
 }
+
+#[test]
+fn a_campaign_over_a_goal_only_base_searches_each_variants_motion_and_runs_it_in_its_world() {
+    let base = goal("campaign_base", "offset_m = [0.0, 0.16, 0.0]\n");
+    let dir = base.parent().unwrap().to_path_buf();
+    let file = dir.join("goal_campaign.toml");
+    std::fs::write(
+        &file,
+        "base = \"campaign_base.toml\"\ncount = 2\nseed = 3\n\
+         [task]\nmass_kg = [0.4, 0.6]\ngoal_scale = [0.9, 1.1]\n[world]\nmu_factor = [0.9, 1.1]\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("goal_campaign_out");
+    let out = common::dexplan(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--fresh",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = std::fs::read_to_string(out_dir.join("variants.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = lines
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    for l in &lines {
+        let motion = &l["result"]["motion"];
+        let tried = motion["tried"]
+            .as_array()
+            .expect("the motion search is in the line");
+        assert!(!tried.is_empty(), "{l}");
+        // The goal offset is scaled by the variant's goal_scale: the found slides add up to it.
+        let scale = l["params"]["task.goal_scale"].as_f64().unwrap();
+        let chosen = &tried[motion["chosen"].as_u64().unwrap() as usize];
+        assert!(chosen["planned"].as_bool().unwrap(), "{l}");
+        let text = chosen["motion"].as_str().unwrap();
+        let per = 16.0 * scale / chosen["segments"].as_f64().unwrap();
+        assert!(
+            text.contains(&format!("[0.0, {per:.1}, 0.0] cm")),
+            "{text} vs {per:.1}"
+        );
+    }
+}

@@ -6,7 +6,7 @@
 pub mod run;
 
 use crate::motion::Goal;
-use crate::scenario::{Scenario, ScenarioError, ScenarioFile, Suite, read_toml};
+use crate::scenario::{Loaded, ScenarioError, ScenarioFile, Suite, read_toml};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
@@ -129,10 +129,10 @@ pub struct Variant {
     pub base: PathBuf,
     /// The value drawn for every varied parameter, by name (`task.mass_kg`, `world.mu_factor`).
     pub params: BTreeMap<String, f64>,
-    /// What the planner plans with.
-    pub believed: Scenario,
+    /// What the planner plans with (a goal-only base gives goal-only variants).
+    pub believed: Loaded,
     /// What the simulation executes in.
-    pub world: Scenario,
+    pub world: Loaded,
 }
 
 /// Most variants a campaign may have.
@@ -243,7 +243,7 @@ impl Campaign {
             "{}#{index}",
             file.name.clone().unwrap_or_else(|| stem(&base))
         ));
-        let believed = file.clone().into_scenario(&base)?;
+        let believed = Loaded::from_file(file.clone(), &base)?;
         let o = &mut file.object;
         o.mu *= mu_f.unwrap_or(1.0);
         o.mass_kg *= mass_f.unwrap_or(1.0);
@@ -252,7 +252,7 @@ impl Campaign {
         }
         file.ground.mu *= mu_ground_f.unwrap_or(1.0);
         file.sim.contact_hz = hz.unwrap_or(file.sim.contact_hz);
-        let world = file.into_scenario(&base)?;
+        let world = Loaded::from_file(file, &base)?;
         Ok(Variant {
             index,
             base,
@@ -263,8 +263,13 @@ impl Campaign {
     }
 }
 
-/// Multiplies every segment's offset and rotation by `k` (P's offset follows its pivot).
+/// Multiplies every segment's offset and rotation by `k` (P's offset follows its pivot); of a
+/// goal-only scenario, the goal's `offset_m` and `rotation_deg` (a `position_m` stays).
 fn scale_goals(file: &mut ScenarioFile, k: f64) {
+    if let Some(goal) = file.motion.goal.as_mut() {
+        goal.offset_m = goal.offset_m.map(|v| v.map(|x| x * k));
+        goal.rotation_deg = goal.rotation_deg.map(|v| v.map(|x| x * k));
+    }
     for seg in &mut file.motion.segment {
         let table2 = Goal::table2(seg.primitive);
         let offset = seg.offset_m.or(table2.offset.map(|v| [v.x, v.y, v.z]));
@@ -339,7 +344,8 @@ mod tests {
         );
         assert_eq!(a.params, b.params);
         assert_ne!(a.params, other.params);
-        assert_eq!(a.believed.task().object.mass, b.believed.task().object.mass);
+        let mass = |v: &Variant| v.believed.scenario().unwrap().task().object.mass;
+        assert_eq!(mass(&a), mass(&b));
         // Base scenario index / count: 200 of each primitive, in suite order.
         assert!(c.variant(199).unwrap().base.ends_with("S.toml"));
         assert!(c.variant(200).unwrap().base.ends_with("SC.toml"));
@@ -352,7 +358,10 @@ mod tests {
         for i in (0..c.len()).step_by(37) {
             let v = c.variant(i).unwrap();
             let p = |name: &str| v.params[name];
-            let (believed, world) = (v.believed.task(), v.world.task());
+            let (believed, world) = (
+                v.believed.scenario().unwrap().task(),
+                v.world.scenario().unwrap().task(),
+            );
             assert!((0.25..=1.0).contains(&p("task.mass_kg")));
             assert!((0.8..=1.2).contains(&p("world.mu_factor")));
             assert_eq!(believed.object.mass, p("task.mass_kg"));

@@ -9,8 +9,9 @@ use crate::plan::modes::ModeRules;
 use crate::plan::policy::PolicyValue;
 use crate::pool;
 use crate::scenario::Inputs;
+use crate::scenario::Loaded;
 use crate::sim::Backend;
-use crate::suite::{RunError, RunOutput, TaskResult, run_in_world};
+use crate::suite::{RunError, RunOutput, TaskResult, run_goal_in_world, run_in_world};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -229,9 +230,18 @@ pub fn run_variant(
     backend: Backend,
     record: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
-    let world = v.params.keys().any(|k| k.starts_with("world."));
-    let world = world.then_some(&v.world);
-    run_in_world(&v.believed, world, &v.base, policy, backend, record)
+    let mismatch = v.params.keys().any(|k| k.starts_with("world."));
+    match (&v.believed, &v.world) {
+        (Loaded::Motion(believed), Loaded::Motion(world)) => {
+            let world = mismatch.then_some(world.as_ref());
+            run_in_world(believed, world, &v.base, policy, backend, record)
+        }
+        (Loaded::Goal(believed), Loaded::Goal(world)) => {
+            let world = mismatch.then_some(world.as_ref());
+            run_goal_in_world(believed, world, policy, backend, record, None, &|_| {})
+        }
+        _ => unreachable!("a variant's belief and world come from one file"),
+    }
 }
 
 /// Share of the planned contact time above which saturation or lost contact is the cause.
@@ -246,7 +256,10 @@ pub fn line_of(v: &Variant, out: &RunOutput, key: &str) -> VariantLine {
     // A search that ran out of legal sequences either had none (a dead end of the mode rules)
     // or evaluated every one and found none feasible.
     let dead_end = match r.status {
-        SearchStatus::NoLegalSequence => no_legal_sequence(&v.believed.problem),
+        SearchStatus::NoLegalSequence => match &v.believed {
+            Loaded::Motion(s) => no_legal_sequence(&s.problem),
+            Loaded::Goal(_) => r.motion.as_ref().and_then(|m| m.unreachable.clone()),
+        },
         _ => None,
     };
     let outcome = match (&dead_end, r.feasible_plans, e) {

@@ -143,6 +143,30 @@ fn lands_on(c: &Composition, start: &Isometry3<f64>, goal: &Isometry3<f64>, o: &
         && end.rotation.angle_to(&goal.rotation) < 1e-6
 }
 
+/// Where the object that starts at `start` ends when it is tipped into `rotation` by pivots
+/// (of at most the pivot range each, about its bottom edges, rolling on past a face) and then
+/// turned in place about the vertical; `None` if `rotation` does not tilt it.
+pub fn pivoted_pose(
+    start: &Isometry3<f64>,
+    rotation: &UnitQuaternion<f64>,
+    object: &BoxObject,
+    ranges: &SegmentRanges,
+) -> Option<Isometry3<f64>> {
+    let turn = rotation * start.rotation.inverse();
+    let (_, swing) = swing_twist(&turn);
+    if swing.angle() < TINY_RAD {
+        return None;
+    }
+    let n = pieces(swing.angle(), ranges.pivot_rad);
+    let pivot = Goal {
+        primitive: Primitive::P,
+        offset: None,
+        rotation: swing.scaled_axis() / n as f64,
+    };
+    let end = end_pose(start, &vec![pivot; n], object);
+    Some(Isometry3::from_parts(end.translation, *rotation))
+}
+
 /// Where `segments` leave the object that starts at `start`.
 pub fn end_pose(start: &Isometry3<f64>, segments: &[Goal], object: &BoxObject) -> Isometry3<f64> {
     segments
@@ -523,6 +547,20 @@ mod tests {
         assert!(c.segments.iter().all(|s| s.primitive == Primitive::P));
         let end = end_pose(&resting(), &c.segments, &BoxObject::default());
         assert!((end.translation.vector - Vector3::new(0.10, 0.0, 0.05)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_tilt_past_a_face_rolls_on_over_the_next_edge() {
+        // 135° about y: 90° about the +x bottom edge onto the +x face (centre at x = 0.10),
+        // then 45° about the next bottom edge (x = 0.15): the centre goes to
+        // (0.15 + 0.05·√2·sin 0°, …): rotating (−0.05, 0, 0.05) by 45° about that edge.
+        let rot = UnitQuaternion::from_scaled_axis(Vector3::y() * 135f64.to_radians());
+        let o = BoxObject::default();
+        let end = pivoted_pose(&resting(), &rot, &o, &SegmentRanges::default()).unwrap();
+        let expected = Vector3::new(0.15, 0.0, 0.05 * 2f64.sqrt());
+        assert!((end.translation.vector - expected).norm() < 1e-9, "{end}");
+        let c = first(end, &ALL);
+        assert_eq!((c.family.as_str(), c.segments.len()), ("tilt", 3));
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use super::schema::{finite, lowest_vertex, positive};
 use super::{Scenario, ScenarioError, ScenarioFile, SegmentSpec};
-use crate::motion::compose::{Composition, SegmentRanges, compositions};
+use crate::motion::compose::{Composition, SegmentRanges, compositions, pivoted_pose};
 use crate::motion::{Primitive, Timing};
 use crate::world::BoxObject;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -17,7 +17,9 @@ use std::time::Instant;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GoalSpec {
-    /// Goal position of the centre, world [m] (default: the start's, moved by `offset_m`).
+    /// Goal position of the centre, world [m] (default: the start's moved by `offset_m`; for a
+    /// goal that tilts the object and gives neither, where pivots about its bottom edges leave
+    /// it).
     pub position_m: Option<[f64; 3]>,
     /// Offset of the goal centre from the start, world axes [m] (instead of `position_m`).
     pub offset_m: Option<[f64; 3]>,
@@ -115,6 +117,9 @@ pub struct MotionTried {
     pub planned: bool,
     /// The oracle accepted it.
     pub accepted: bool,
+    /// Its contact search evaluated every legal sequence and none was feasible.
+    #[serde(default)]
+    pub exhausted: bool,
     /// Evaluations of its contact search.
     pub evaluations: usize,
     /// Wall time of its contact search [s].
@@ -181,7 +186,14 @@ impl ScenarioFile {
                 "give a goal or a motion ([[motion.segment]], [motion.random]), not both",
             ));
         }
-        let goal = spec.pose(path, &start)?;
+        let mut goal = spec.pose(path, &start)?;
+        if spec.position_m.is_none() && spec.offset_m.is_none() {
+            // A tilt without a position ends where its pivots leave the object.
+            let ranges = SegmentRanges::default();
+            if let Some(p) = pivoted_pose(&start, &goal.rotation, &object, &ranges) {
+                goal = p;
+            }
+        }
         if lowest_vertex(&object, &goal) < ground.height - 1e-6 {
             return Err(ScenarioError::invalid(
                 path,
@@ -334,7 +346,11 @@ impl GoalTask {
             };
             for s in statics {
                 let duration = n as f64 * (s + t.moving_steps) as f64 * t.dt;
-                if self.spec.time_limit_s.is_some_and(|limit| duration > limit + 1e-9) {
+                if self
+                    .spec
+                    .time_limit_s
+                    .is_some_and(|limit| duration > limit + 1e-9)
+                {
                     too_long.get_or_insert(duration);
                     continue;
                 }
@@ -379,8 +395,8 @@ impl GoalTask {
     }
 
     /// The candidate as an ordinary scenario file's text: this file's tables with
-    /// `[motion.goal]` replaced by the candidate's timing and `[[motion.segment]]` entries.
-    /// Relative paths in it are relative to this file's folder.
+    /// `[motion.goal]` replaced by the candidate's timing and `[[motion.segment]]` entries, a
+    /// relative finger model made absolute (comments are not kept).
     pub fn motion_toml(&self, c: &Candidate) -> Result<String, ScenarioError> {
         let text = std::fs::read_to_string(&self.path).map_err(|source| ScenarioError::Io {
             file: self.path.clone(),
@@ -406,6 +422,15 @@ impl GoalTask {
         let entries: Vec<toml::Value> = segments.iter().map(segment_table).collect();
         motion.insert("segment".into(), toml::Value::Array(entries));
         table.insert("name".into(), self.name.clone().into());
+        // The written file may live elsewhere: a finger model relative to this file is named
+        // by its full path.
+        if let Some(model) = self.file.fingers.model.as_ref().filter(|m| m.is_relative()) {
+            let dir = self.path.parent().unwrap_or(Path::new("."));
+            let full = std::fs::canonicalize(dir.join(model)).unwrap_or(dir.join(model));
+            if let Some(toml::Value::Table(fingers)) = table.get_mut("fingers") {
+                fingers.insert("model".into(), full.display().to_string().into());
+            }
+        }
         let body = toml::to_string(&table).expect("TOML values serialise");
         Ok(format!(
             "# The motion dexplan's motion search found for the goal of {}:\n# {}\n{body}",
@@ -463,6 +488,7 @@ impl GoalTask {
                 steps,
                 planned: false,
                 accepted: false,
+                exhausted: false,
                 evaluations: 0,
                 plan_time_s: 0.0,
                 outcome: String::new(),
@@ -482,6 +508,7 @@ impl GoalTask {
             record.evaluations += j.evaluations;
             tried.planned = j.planned;
             tried.accepted = j.accepted;
+            tried.exhausted = j.exhausted;
             tried.evaluations = j.evaluations;
             tried.plan_time_s = j.plan_time_s;
             tried.outcome = j.outcome.clone();

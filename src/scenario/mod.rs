@@ -54,12 +54,26 @@ pub enum Loaded {
 impl Loaded {
     /// Reads and validates a scenario file of either kind.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let file = ScenarioFile::read(path)?;
+        Self::from_file(ScenarioFile::read(path)?, path)
+    }
+
+    /// Validates a read scenario file of either kind; `path` names it in errors.
+    pub fn from_file(file: ScenarioFile, path: &Path) -> Result<Self, ScenarioError> {
         match file.motion.goal.is_some() {
             true => Ok(Self::Goal(Box::new(
                 file.into_goal_task(path)?.expect("the file has a goal"),
             ))),
             false => Ok(Self::Motion(Box::new(file.into_scenario(path)?))),
+        }
+    }
+}
+
+impl Loaded {
+    /// The scenario, if it has a motion.
+    pub fn scenario(&self) -> Option<&Scenario> {
+        match self {
+            Loaded::Motion(s) => Some(s),
+            Loaded::Goal(_) => None,
         }
     }
 }
