@@ -164,11 +164,26 @@ pub fn run_in_world(
     backend: Backend,
     record: Option<&Path>,
 ) -> Result<RunOutput, RunError> {
+    run_task(scenario, world, path, policy, backend, record, true)
+}
+
+/// [`run_in_world`]; without a feasible plan the search's best plan is executed only when
+/// `execute_best` (a motion search skips it: a motion without a feasible plan is not kept).
+fn run_task(
+    scenario: &Scenario,
+    world: Option<&Scenario>,
+    path: &Path,
+    policy: &dyn PolicyValue,
+    backend: Backend,
+    record: Option<&Path>,
+    execute_best: bool,
+) -> Result<RunOutput, RunError> {
     let problem = &scenario.problem;
     let mut search = Search::new(problem, policy, problem.settings().mcts.clone());
     let mut proof = prove_plans(&mut search, scenario, backend)?;
     let outcome = search.outcome();
-    if let (None, Some(plan)) = (&proof.kept, &outcome.plan) {
+    let best = outcome.plan.as_ref().filter(|_| execute_best);
+    if let (None, Some(plan)) = (&proof.kept, best) {
         let execution = execute_plan(scenario, plan, backend, None)?;
         proof.executed += 1;
         proof.first = Some((plan.clone(), error_of(&execution)));
@@ -394,7 +409,8 @@ pub fn run_goal(
 }
 
 /// A goal-only task: its motion searched with the whole run as the oracle (each candidate
-/// motion planned and its feasible plans proved in simulation, [`run_scenario`]), until a
+/// motion planned and its feasible plans proved in simulation as [`run_scenario`] does; one
+/// without a feasible plan is not simulated), until a
 /// motion is planned and its execution accepted. The kept motion is the accepted one, else the
 /// planned one whose execution ended closest to the goal; it is recorded to `record` and
 /// written to `motion_out`. The result's evaluations and plan time are the whole search's.
@@ -413,7 +429,7 @@ pub fn run_goal_in_world(
     let (search, kept) = goal.search(|candidate| {
         let mut scenario = candidate.clone();
         tune(&mut scenario);
-        let out = run_scenario(&scenario, &goal.path, policy, backend, None)?;
+        let out = run_task(&scenario, None, &goal.path, policy, backend, None, false)?;
         let judgement = judge(&out);
         Ok::<_, RunError>(((scenario, out), judgement))
     })?;

@@ -158,13 +158,63 @@ pub fn pivoted_pose(
         return None;
     }
     let n = pieces(swing.angle(), ranges.pivot_rad);
-    let pivot = Goal {
+    let end = end_pose(
+        start,
+        &pivot_pieces(start, swing.scaled_axis(), n, object),
+        object,
+    );
+    Some(Isometry3::from_parts(end.translation, *rotation))
+}
+
+/// Pivots that together turn the object at `start` by the rotation vector `phi`, each at most
+/// |φ|/n: a pivot turns about the bottom edge it starts on, so one that would turn the object
+/// past landing on the next face (and through the ground) stops where it lands, and the next
+/// turns about the new bottom edge.
+fn pivot_pieces(start: &Isometry3<f64>, phi: Vector3<f64>, n: usize, o: &BoxObject) -> Vec<Goal> {
+    let total = phi.norm();
+    let axis = phi / total;
+    let most = total / n as f64;
+    let floor = lowest(o, start);
+    let pivot = |angle: f64| Goal {
         primitive: Primitive::P,
         offset: None,
-        rotation: swing.scaled_axis() / n as f64,
+        rotation: axis * angle,
     };
-    let end = end_pose(start, &vec![pivot; n], object);
-    Some(Isometry3::from_parts(end.translation, *rotation))
+    let clears = |pose: &Isometry3<f64>, angle: f64| {
+        lowest(o, &pivot(angle).resolve(pose, o)) >= floor - 1e-9
+    };
+    let (mut out, mut pose, mut done) = (Vec::new(), *start, 0.0);
+    while total - done > 1e-9 {
+        let mut angle = most.min(total - done);
+        if !clears(&pose, angle) {
+            // Bisect for the landing: the largest angle that keeps every corner above ground.
+            let (mut lo, mut hi) = (0.0, angle);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if clears(&pose, mid) {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            angle = lo;
+        }
+        if angle < 1e-6 || out.len() > 4 * n + 8 {
+            break; // no pivot about this edge goes that way: the composition will not land
+        }
+        out.push(pivot(angle));
+        pose = pivot(angle).resolve(&pose, o);
+        done += angle;
+    }
+    out
+}
+
+/// The height of the object's lowest corner at `pose`.
+fn lowest(o: &BoxObject, pose: &Isometry3<f64>) -> f64 {
+    o.vertices()
+        .iter()
+        .map(|v| (pose * v).z)
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Where `segments` leave the object that starts at `start`.
@@ -411,7 +461,7 @@ impl Maker<'_> {
                 break;
             }
             // Tilt first (swing in world axes), then the planar rest.
-            let pivots = self.pivots(swing.scaled_axis(), n);
+            let pivots = pivot_pieces(start, swing.scaled_axis(), n, self.object);
             let after_tilt = end_pose(start, &pivots, self.object);
             let rest = p1 - after_tilt.translation.vector;
             if rest.z.abs() < 1e-6 {
@@ -421,8 +471,8 @@ impl Maker<'_> {
             }
             // The planar part first (turned by ψ), then the tilt about the turned axis.
             let swing_after = *turn * twist.inverse();
-            let pivots = self.pivots(swing_after.scaled_axis(), n);
             let turned = Isometry3::from_parts(start.translation, twist * start.rotation);
+            let pivots = pivot_pieces(&turned, swing_after.scaled_axis(), n, self.object);
             let shift = end_pose(&turned, &pivots, self.object).translation.vector
                 - turned.translation.vector;
             let before = p1 - shift - start.translation.vector;
@@ -451,18 +501,6 @@ impl Maker<'_> {
                 };
             }
         }
-    }
-
-    /// `n` equal pivots about the bottom edge, together the rotation vector `phi`.
-    fn pivots(&self, phi: Vector3<f64>, n: usize) -> Vec<Goal> {
-        vec![
-            Goal {
-                primitive: Primitive::P,
-                offset: None,
-                rotation: phi / n as f64,
-            };
-            n
-        ]
     }
 }
 
@@ -561,6 +599,33 @@ mod tests {
         assert!((end.translation.vector - expected).norm() < 1e-9, "{end}");
         let c = first(end, &ALL);
         assert_eq!((c.family.as_str(), c.segments.len()), ("tilt", 3));
+    }
+
+    #[test]
+    fn a_tilt_just_past_a_face_lands_on_it_and_pivots_on_over_the_next_edge() {
+        // 103.5° in pieces of at most 34.5°: 34.5°, 34.5°, then 21° lands the cube on its +x
+        // face (90°), and 13.5° more turn it about the next edge (x = 0.15).
+        let rot = UnitQuaternion::from_scaled_axis(Vector3::y() * 103.5f64.to_radians());
+        let o = BoxObject::default();
+        let pieces = pivot_pieces(&resting(), rot.scaled_axis(), 3, &o);
+        let deg: Vec<f64> = pieces
+            .iter()
+            .map(|g| g.rotation.norm().to_degrees())
+            .collect();
+        assert_eq!(deg.len(), 4, "{deg:?}");
+        for (got, want) in deg.iter().zip([34.5, 34.5, 21.0, 13.5]) {
+            assert!((got - want).abs() < 1e-6, "{deg:?}");
+        }
+        let end = end_pose(&resting(), &pieces, &o);
+        assert!(lowest(&o, &end) > -1e-9);
+        // Closed form: (−0.05, 0, 0.05) rotated 13.5° about y, about the edge at x = 0.15.
+        let a = 13.5f64.to_radians();
+        let expected = Vector3::new(
+            0.15 - 0.05 * a.cos() + 0.05 * a.sin(),
+            0.0,
+            0.05 * a.sin() + 0.05 * a.cos(),
+        );
+        assert!((end.translation.vector - expected).norm() < 1e-9, "{end}");
     }
 
     #[test]
