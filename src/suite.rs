@@ -361,7 +361,7 @@ impl TaskResult {
             plans_executed: 0,
             accepted: false,
             sequence: None,
-            plan_time_s: search.tried.iter().map(|t| t.plan_time_s).sum(),
+            plan_time_s: search.tried.iter().fold(0.0, |a, t| a + t.plan_time_s),
             plan_error: None,
             sim_error: None,
             dropped: false,
@@ -457,7 +457,7 @@ pub fn run_goal_in_world(
         out.result.motion_file = Some(file.to_path_buf());
     }
     out.result.evaluations = search.evaluations;
-    out.result.plan_time_s = search.tried.iter().map(|t| t.plan_time_s).sum();
+    out.result.plan_time_s = search.tried.iter().fold(0.0, |a, t| a + t.plan_time_s);
     out.result.motion = Some(search);
     Ok(out)
 }

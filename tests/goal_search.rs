@@ -250,3 +250,29 @@ fn a_campaign_over_a_goal_only_base_searches_each_variants_motion_and_runs_it_in
         );
     }
 }
+
+#[test]
+fn inspect_lists_the_candidate_motions_and_plan_json_says_why_a_goal_is_unreachable() {
+    let path = goal("inspect_turn", "rotation_deg = [0, 0, 180]\n");
+    let out = common::dexplan(&["inspect", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("goal only"), "{text}");
+    assert!(
+        text.contains("1  turn: R [0.0, 0.0, 90.0]°; R [0.0, 0.0, 90.0]° (40)"),
+        "{text}"
+    );
+    let path = goal(
+        "plan_unreachable",
+        "rotation_deg = [0, 90, 0]\nprimitives = [\"S\", \"SC\"]\n",
+    );
+    let out = common::dexplan(&["plan", path.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(1), "no plan: exit code 1");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let why = report["motion"]["unreachable"].as_str().unwrap();
+    assert!(
+        why.contains("only P (pivot)") && why.contains("[S, SC]"),
+        "{why}"
+    );
+    assert!(report["outcome"].is_null());
+}

@@ -174,28 +174,26 @@ fn pivot_pieces(start: &Isometry3<f64>, phi: Vector3<f64>, n: usize, o: &BoxObje
     let total = phi.norm();
     let axis = phi / total;
     let most = total / n as f64;
-    let floor = lowest(o, start);
+    let floor = o.lowest_z(start);
     let pivot = |angle: f64| Goal {
         primitive: Primitive::P,
         offset: None,
         rotation: axis * angle,
     };
     let clears = |pose: &Isometry3<f64>, angle: f64| {
-        lowest(o, &pivot(angle).resolve(pose, o)) >= floor - 1e-9
+        o.lowest_z(&pivot(angle).resolve(pose, o)) >= floor - 1e-9
     };
     let (mut out, mut pose, mut done) = (Vec::new(), *start, 0.0);
     while total - done > 1e-9 {
         let mut angle = most.min(total - done);
         if !clears(&pose, angle) {
-            // Bisect for the landing: the largest angle that keeps every corner above ground.
+            // Bisect for the landing, to 1e-12 m of the floor (round-off is ~1e-17), far
+            // inside the 1e-9 the next pivot is checked with, so it starts on the new edge.
+            let above = |a: f64| o.lowest_z(&pivot(a).resolve(&pose, o)) >= floor - 1e-12;
             let (mut lo, mut hi) = (0.0, angle);
             for _ in 0..60 {
                 let mid = 0.5 * (lo + hi);
-                if clears(&pose, mid) {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
+                if above(mid) { lo = mid } else { hi = mid }
             }
             angle = lo;
         }
@@ -207,14 +205,6 @@ fn pivot_pieces(start: &Isometry3<f64>, phi: Vector3<f64>, n: usize, o: &BoxObje
         done += angle;
     }
     out
-}
-
-/// The height of the object's lowest corner at `pose`.
-fn lowest(o: &BoxObject, pose: &Isometry3<f64>) -> f64 {
-    o.vertices()
-        .iter()
-        .map(|v| (pose * v).z)
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// Where `segments` leave the object that starts at `start`.
@@ -617,7 +607,7 @@ mod tests {
             assert!((got - want).abs() < 1e-6, "{deg:?}");
         }
         let end = end_pose(&resting(), &pieces, &o);
-        assert!(lowest(&o, &end) > -1e-9);
+        assert!(o.lowest_z(&end) > -1e-9);
         // Closed form: (−0.05, 0, 0.05) rotated 13.5° about y, about the edge at x = 0.15.
         let a = 13.5f64.to_radians();
         let expected = Vector3::new(
@@ -626,6 +616,23 @@ mod tests {
             0.05 * a.sin() + 0.05 * a.cos(),
         );
         assert!((end.translation.vector - expected).norm() < 1e-9, "{end}");
+    }
+
+    #[test]
+    fn a_tilt_past_a_face_of_a_smaller_box_is_four_pivots() {
+        // A campaign variant: an 8.1 cm cube tilted 102.8°: 34.3°, 34.3°, the landing 21.4°
+        // and 12.8° about the new edge (round-off at the landing once split the last piece).
+        let size = 0.1 * 0.811389373861652;
+        let o = BoxObject::solid(Vector3::new(size, size, size), 0.5, 0.8);
+        let start = Isometry3::translation(0.0, 0.0, size / 2.0);
+        let angle = (90.0 * 1.142641902483923f64).to_radians();
+        let rot = UnitQuaternion::from_scaled_axis(Vector3::y() * angle);
+        let pieces = pivot_pieces(&start, rot.scaled_axis(), 3, &o);
+        assert_eq!(pieces.len(), 4);
+        let goal = pivoted_pose(&start, &rot, &o, &SegmentRanges::default()).unwrap();
+        let all = compositions(&start, &goal, &o, &ALL, 4, &SegmentRanges::default()).unwrap();
+        assert_eq!(all[0].segments.len(), 4, "{}", all[0]);
+        assert!(o.lowest_z(&end_pose(&start, &pieces, &o)) > -1e-9);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! (the contact planner, or the planner with simulation in the loop), the found motion written
 //! back as an ordinary scenario.
 
-use super::schema::{finite, lowest_vertex, positive};
+use super::schema::{finite, positive};
 use super::{Scenario, ScenarioError, ScenarioFile, SegmentSpec};
 use crate::motion::compose::{Composition, SegmentRanges, compositions, pivoted_pose};
 use crate::motion::{Primitive, Timing};
@@ -194,7 +194,7 @@ impl ScenarioFile {
                 goal = p;
             }
         }
-        if lowest_vertex(&object, &goal) < ground.height - 1e-6 {
+        if object.lowest_z(&goal) < ground.height - 1e-6 {
             return Err(ScenarioError::invalid(
                 path,
                 "motion.goal.position_m",

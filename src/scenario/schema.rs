@@ -367,11 +367,11 @@ impl ObjectSpec {
             }
             None => {
                 let resting = Isometry3::from_parts(Translation3::identity(), rot);
-                Vector3::new(0.0, 0.0, ground.height - lowest_vertex(object, &resting))
+                Vector3::new(0.0, 0.0, ground.height - object.lowest_z(&resting))
             }
         };
         let start = Isometry3::from_parts(Translation3::from(position), rot);
-        if lowest_vertex(object, &start) < ground.height - 1e-9 {
+        if object.lowest_z(&start) < ground.height - 1e-9 {
             return Err(ScenarioError::invalid(
                 f,
                 "object.start_position_m",
@@ -496,15 +496,6 @@ impl FingersSpec {
         }
         Ok(fingers)
     }
-}
-
-/// The height of the object's lowest corner at `pose`.
-pub(super) fn lowest_vertex(object: &BoxObject, pose: &Isometry3<f64>) -> f64 {
-    object
-        .vertices()
-        .iter()
-        .map(|v| (pose * v).z)
-        .fold(f64::INFINITY, f64::min)
 }
 
 impl MotionSpec {
@@ -656,7 +647,7 @@ impl MotionSpec {
         ground: &Ground,
     ) -> Result<(), ScenarioError> {
         for (k, s) in trajectory.steps.iter().enumerate() {
-            if lowest_vertex(object, &s.pose) < ground.height - 1e-6 {
+            if object.lowest_z(&s.pose) < ground.height - 1e-6 {
                 let seg = k / trajectory.timing.segment_steps();
                 let field = if self.random.is_some() {
                     "motion.random".to_string()

@@ -41,6 +41,14 @@ impl BoxObject {
         })
     }
 
+    /// The height of the lowest corner at `pose` [m].
+    pub fn lowest_z(&self, pose: &Isometry3<f64>) -> f64 {
+        self.vertices()
+            .iter()
+            .map(|v| (pose * v).z)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Inertia in world axes for the given pose: R I Rᵀ [kg·m²].
     pub fn inertia_world(&self, pose: &Isometry3<f64>) -> Matrix3<f64> {
         let r = pose.rotation.to_rotation_matrix();
