@@ -151,6 +151,11 @@ fn bad_goals_are_refused_naming_the_field_and_the_file() {
         ),
         ("nan", "offset_m = [0, nan, 0]\n", "motion.goal.offset_m"),
         (
+            "spin",
+            "rotation_deg = [0, 0, -1e300]\n",
+            "motion.goal.rotation_deg",
+        ),
+        (
             "under",
             "position_m = [0, 0, 0.01]\n",
             "motion.goal.position_m",

@@ -15,7 +15,7 @@ use dexplan::plan::Problem;
 use dexplan::plan::mcts::{MctsSettings, Search};
 use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
-use dexplan::scenario::{Scenario, Suite};
+use dexplan::scenario::{Loaded, Scenario, Suite};
 use dexplan::sim::{Backend, Scene};
 use dexplan::suite::{SuiteOptions, read_results, run_suite};
 use rand::{Rng, SeedableRng};
@@ -84,7 +84,10 @@ impl Format {
     /// What an input of this format goes through (the command it stands for).
     pub fn what(self) -> &'static str {
         match self {
-            Format::Scenario => "loaded, inspected, built on every backend (`inspect`, `run`)",
+            Format::Scenario => {
+                "loaded, inspected, built on every backend (`inspect`, `run`); a goal-only one's \
+                 candidate motions made and the first built"
+            }
             Format::Suite => "loaded (`suite`)",
             Format::Sequences => {
                 "every line checked, then each scored by the ADMM on S (`evaluate --sequences`)"
@@ -187,6 +190,10 @@ impl Fuzzer {
         }
         for name in ["sc_composite", "sc_collect"] {
             let text = read(&repo(&format!("scenarios/learning/{name}.toml")));
+            seeds.push((Format::Scenario, text));
+        }
+        for name in ["turn180", "tilt90", "lift_place", "turn_slide"] {
+            let text = read(&repo(&format!("scenarios/goals/{name}.toml")));
             seeds.push((Format::Scenario, text));
         }
         let s = repo("scenarios/primitives/S.toml");
@@ -347,7 +354,21 @@ impl Fuzzer {
 
 /// Loads a scenario, inspects it and builds it on every backend of the build.
 fn scenario_case(file: &Path) -> Result<String, String> {
-    let scenario = Scenario::load(file).map_err(text)?;
+    let scenario = match Loaded::load(file).map_err(text)? {
+        Loaded::Motion(s) => *s,
+        // A goal-only file: its candidate motions (or why none), the first one built.
+        Loaded::Goal(goal) => {
+            let candidates = goal.candidates();
+            let Some(first) = candidates.as_ref().ok().and_then(|c| c.first()) else {
+                return Ok(format!("{:?} {candidates:?}", goal.goal));
+            };
+            let s = goal.scenario(first).map_err(text)?;
+            return Ok(format!(
+                "{candidates:?} {:?}",
+                InspectReport::new(&s.problem)
+            ));
+        }
+    };
     let report = InspectReport::new(&scenario.problem);
     let scene = Scene::of(scenario.task());
     for backend in Backend::available() {

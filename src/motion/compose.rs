@@ -253,8 +253,8 @@ impl Maker<'_> {
         make: impl Fn(usize) -> Vec<Goal>,
     ) {
         let mut any = false;
-        for n in [n0, n0 + 1] {
-            if n * per_piece + extra <= self.max {
+        for n in [n0, n0.saturating_add(1)] {
+            if n.saturating_mul(per_piece).saturating_add(extra) <= self.max {
                 self.found.push(Composition {
                     family: family.to_string(),
                     segments: make(n),
@@ -265,7 +265,7 @@ impl Maker<'_> {
         if !any {
             self.why_not.push(format!(
                 "a {family} needs {} segments, more than the {} allowed",
-                n0 * per_piece + extra,
+                n0.saturating_mul(per_piece).saturating_add(extra),
                 self.max
             ));
         }
@@ -310,7 +310,14 @@ impl Maker<'_> {
         let n_lift = pieces(dz.abs(), r.lift_m);
         let vertical =
             |n: usize| vec![segment(Primitive::L, Some(Vector3::z() * dz / n as f64), 0.0); n];
-        if planar {
+        if planar && n_lift >= self.max {
+            self.why_not.push(format!(
+                "a height change of {:.1} cm needs {n_lift} segments besides the planar ones, \
+                 {} are allowed",
+                dz.abs() * 100.0,
+                self.max
+            ));
+        } else if planar {
             if dz > 0.0 {
                 self.planar(d, yaw, Vec::new(), vertical(n_lift));
             } else {
@@ -377,14 +384,14 @@ impl Maker<'_> {
         if turns && moves && self.allows(Primitive::R) && self.allows(Primitive::S) {
             let nr = pieces(yaw.abs(), r.turn_rad);
             let ns = pieces(d.norm(), r.slide_m);
-            let turn = vec![segment(Primitive::R, Some(Vector3::zeros()), yaw / nr as f64); nr];
-            let slide = vec![segment(Primitive::S, off(d / ns as f64), 0.0); ns];
-            let (t, s) = (turn.clone(), slide.clone());
-            self.add("turn then slide", 1, nr + ns, extra, |_| {
-                wrap([t.clone(), s.clone()].concat())
+            // Built only when short enough: a far goal needs more segments than can be held.
+            let turn = || vec![segment(Primitive::R, Some(Vector3::zeros()), yaw / nr as f64); nr];
+            let slide = || vec![segment(Primitive::S, off(d / ns as f64), 0.0); ns];
+            self.add("turn then slide", 1, nr.saturating_add(ns), extra, |_| {
+                wrap([turn(), slide()].concat())
             });
-            self.add("slide then turn", 1, nr + ns, extra, |_| {
-                wrap([slide.clone(), turn.clone()].concat())
+            self.add("slide then turn", 1, nr.saturating_add(ns), extra, |_| {
+                wrap([slide(), turn()].concat())
             });
         }
         if self.allows(Primitive::L) && before.is_empty() && after.is_empty() {
@@ -441,7 +448,7 @@ impl Maker<'_> {
         let twist = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
         let p1 = goal.translation.vector;
         let n0 = pieces(tilt, self.r.pivot_rad);
-        for n in [n0, n0 + 1] {
+        for n in [n0, n0.saturating_add(1)] {
             if n > self.max {
                 self.why_not.push(format!(
                     "a tilt of {:.1}° needs {n0} pivots, more than the {} segments allowed",

@@ -250,7 +250,16 @@ impl GoalSpec {
         };
         let rotation = match self.rotation_deg {
             Some(r) => {
-                finite(f, "motion.goal.rotation_deg", &r)?;
+                let field = "motion.goal.rotation_deg";
+                finite(f, field, &r)?;
+                if Vector3::from(r).norm() > 360.0 {
+                    return Err(ScenarioError::invalid(
+                        f,
+                        field,
+                        "a rotation vector longer than 360°: every orientation has one of at \
+                         most 180°",
+                    ));
+                }
                 UnitQuaternion::from_scaled_axis(Vector3::from(r).map(f64::to_radians))
             }
             None => start.rotation,
