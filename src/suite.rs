@@ -396,7 +396,7 @@ pub fn run_path(
     }
 }
 
-/// [`run_goal`] in its own world.
+/// [`run_goal_in_world`] in the goal task's own world (no planner–simulator mismatch).
 pub fn run_goal(
     goal: &GoalTask,
     policy: &dyn PolicyValue,
