@@ -377,7 +377,7 @@ impl TaskResult {
 }
 
 /// Plans and proves the scenario file `path` of either kind (see [`run_scenario`] and
-/// [`run_goal`]); `tune` adjusts every scenario before it is planned (search overrides).
+/// [`run_goal_in_world`]); `tune` adjusts every scenario before it is planned (search overrides).
 /// A goal-only task's found motion is written to `motion_out` as an ordinary scenario.
 pub fn run_path(
     path: &Path,
@@ -392,20 +392,10 @@ pub fn run_path(
             tune(&mut scenario);
             run_scenario(&scenario, path, policy, backend, record)
         }
-        Loaded::Goal(goal) => run_goal(&goal, policy, backend, record, motion_out, tune),
+        Loaded::Goal(goal) => {
+            run_goal_in_world(&goal, None, policy, backend, record, motion_out, tune)
+        }
     }
-}
-
-/// [`run_goal_in_world`] in the goal task's own world (no planner–simulator mismatch).
-pub fn run_goal(
-    goal: &GoalTask,
-    policy: &dyn PolicyValue,
-    backend: Backend,
-    record: Option<&Path>,
-    motion_out: Option<&Path>,
-    tune: &dyn Fn(&mut Scenario),
-) -> Result<RunOutput, RunError> {
-    run_goal_in_world(goal, None, policy, backend, record, motion_out, tune)
 }
 
 /// A goal-only task: its motion searched with the whole run as the oracle (each candidate

@@ -10,7 +10,7 @@ use crate::report::cross;
 use crate::scenario::{Loaded, Scenario, Suite};
 use crate::sim::Backend;
 use crate::sim::execute::Execution;
-use crate::suite::{RunOutput, TaskResult, execute_plan, run_goal, run_scenario};
+use crate::suite::{RunOutput, TaskResult, execute_plan, run_goal_in_world, run_scenario};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -31,7 +31,7 @@ pub struct RunOptions {
 
 /// Plans with the search (settings overridden as asked) and executes the feasible plans until
 /// one is accepted (see [`run_scenario`]); a goal-only scenario's motion is searched first
-/// (see [`run_goal`]).
+/// (see [`run_goal_in_world`]).
 pub fn run(o: &RunOptions) -> Result<RunOutput, CommandError> {
     match Loaded::load(&o.scenario)? {
         Loaded::Motion(mut scenario) => {
@@ -50,8 +50,9 @@ pub fn run(o: &RunOptions) -> Result<RunOutput, CommandError> {
             let settings = o.search.overridden(&goal.planner().mcts)?;
             let policy = guide(o.search.model.as_deref(), &[goal.probe()])?;
             let tune = |s: &mut Scenario| s.problem.settings_mut().mcts = settings.clone();
-            Ok(run_goal(
+            Ok(run_goal_in_world(
                 &goal,
+                None,
                 policy.as_ref(),
                 o.backend,
                 o.record.as_deref(),
