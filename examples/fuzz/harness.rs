@@ -1,7 +1,7 @@
 //! The input fuzzer's cases and oracle: every kind of file dexplan reads (scenario, suite,
 //! contact sequences, plan, finger URDF, model, results, dataset) is mutated from a real seed
 //! file, fed to the loader and the first computation a command runs on it, and the outcome
-//! classified. Used by `examples/fuzz/main.rs` (the full campaign) and `tests/input_fuzz.rs`
+//! classified. Used by `examples/fuzz/main.rs` (the full campaign) and `tests/behaviour/input_fuzz.rs`
 //! (a bounded number of cases in CI).
 
 use dexplan::campaign::Campaign;

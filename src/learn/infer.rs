@@ -2,7 +2,7 @@
 //!
 //! The search asks one state at a time, where a tensor library's per-operation overhead would
 //! cost more than the arithmetic (`benches/guide.rs` measures both). Agrees with
-//! [`super::net::Net`] to float rounding (`tests/policy_network.rs`).
+//! [`super::net::Net`] to float rounding (`tests/behaviour/policy_network.rs`).
 
 use super::error::LearnError;
 use super::features::GOAL_FEATURES;

@@ -54,7 +54,7 @@ pub struct AdmmSettings {
     pub rho_max: f64,
     /// Iterations in a row at the largest ρ without enough decrease before giving up as
     /// `Stalled` (default 25): some sequences balance only slowly, and giving them up early
-    /// leaves plans off balance and far from the goal (`tests/admm_stall.rs`).
+    /// leaves plans off balance and far from the goal (`tests/behaviour/admm_stall.rs`).
     pub stall_iterations: usize,
     /// Iterations in a row at the largest ρ whose torque residuals (every step's G_t, as one
     /// vector) changed by less than `fixed_point_change` of their size before the run ends as
@@ -64,7 +64,7 @@ pub struct AdmmSettings {
     /// successive dual differences converge to a certificate of infeasibility), and the wrench
     /// the forces apply, which is all the verdict (D) depends on, is what further iterations
     /// would leave. Residuals that plateau and later drop to tolerance keep changing by 5–50 %
-    /// an iteration while they wait (`tests/admm_stall.rs`), so they are not cut.
+    /// an iteration while they wait (`tests/behaviour/admm_stall.rs`), so they are not cut.
     pub fixed_point_window: usize,
     /// Largest relative change ‖G − G_prev‖/‖G‖ of an iteration counted by
     /// `fixed_point_window` (default 1e-3).

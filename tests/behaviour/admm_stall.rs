@@ -5,7 +5,7 @@
 //! stall test itself must not give up early: the default waits long enough for sequences that
 //! settle slowly. With `require_balance` a stalled solution is refused however near it ends.
 
-mod common;
+use crate::common;
 
 use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
 use dexplan::plan::admm::AdmmStatus;

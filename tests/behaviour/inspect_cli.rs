@@ -1,7 +1,7 @@
 //! The `inspect` command: the pivot's moving modes show 2 ground contacts, suites expand, and a
 //! bad scenario is a clear error with exit code 2.
 
-mod common;
+use crate::common;
 
 use common::dexplan;
 

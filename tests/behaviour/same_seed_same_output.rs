@@ -3,7 +3,7 @@
 //! each are identical but for wall times; the learning commands and `table1`
 //! and `compare` run end to end on small settings and write what they say.
 
-mod common;
+use crate::common;
 
 use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train};
 use dexplan::commands::simulation::{CompareOptions, compare};
@@ -12,13 +12,6 @@ use dexplan::experiment::table1::Table1Settings;
 use dexplan::learn::{CollectSettings, TrainSettings};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dexplan-same-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The JSON of a file (or of each of its lines) with every wall-time field removed: keys ending
 /// in `time_s` or `seconds`, and `times`.
@@ -70,7 +63,7 @@ fn plan_in_a_process(scenario: &str, threads: &str, out: &Path) -> Vec<Value> {
 
 #[test]
 fn plan_files_of_separate_processes_are_identical_for_each_thread_count() {
-    let dir = temp_dir("plans");
+    let dir = common::temp_dir("plans");
     for scenario in [
         "scenarios/primitives/SC.toml",
         "scenarios/primitives/R.toml",
@@ -99,7 +92,7 @@ fn collect_settings() -> CollectSettings {
 
 #[test]
 fn collection_and_training_repeat_exactly_and_the_model_guides_table1() {
-    let dir = temp_dir("learn");
+    let dir = common::temp_dir("learn");
     let mut files = Vec::new();
     for workers in [1, 2] {
         let out = dir.join(format!("data-{workers}.jsonl"));
@@ -180,7 +173,7 @@ fn collection_and_training_repeat_exactly_and_the_model_guides_table1() {
 
 #[test]
 fn compare_executes_one_plan_on_every_backend_of_the_build() {
-    let dir = temp_dir("compare");
+    let dir = common::temp_dir("compare");
     let suite = dir.join("suite.toml");
     let s = common::repo("scenarios/primitives/S.toml");
     std::fs::write(&suite, format!("scenarios = [{s:?}]\n")).unwrap();

@@ -8,7 +8,7 @@
 //! down from above the centre of mass, where the pinch holds it, and the floors left no room to
 //! balance that torque; measured before the cap, which no setting now turns off.)
 
-mod common;
+use crate::common;
 
 use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;

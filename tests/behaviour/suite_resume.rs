@@ -2,19 +2,12 @@
 //! run (a task without a plan, a torn last line, a SIGKILL part way); an earlier result made
 //! from other inputs (scenario content, guiding model) is refused, not reused.
 
-mod common;
+use crate::common;
 
 use dexplan::commands::suite::{SuiteCommand, suite};
 use dexplan::sim::Backend;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dexplan-resume-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Copies shipped primitives into `dir` and writes a suite file listing the copies.
 fn suite_of_copies(dir: &Path, names: &[&str]) -> PathBuf {
@@ -58,7 +51,7 @@ fn tasks_in(results: &Path) -> Vec<String> {
 fn a_suite_resumes_exactly_after_a_task_without_a_plan_and_a_torn_line() {
     // A task with no plan stored NaN errors as `null`, which did not read back: it was run
     // and appended again on every resume. A torn last line swallowed the next result.
-    let dir = temp_dir("torn");
+    let dir = common::temp_dir("torn");
     let unreachable = dir.join("unreachable.toml");
     std::fs::write(
         &unreachable,
@@ -101,7 +94,7 @@ fn a_suite_resumes_exactly_after_a_task_without_a_plan_and_a_torn_line() {
 
 #[test]
 fn a_result_made_from_other_inputs_is_refused_and_fresh_starts_again() {
-    let dir = temp_dir("stale");
+    let dir = common::temp_dir("stale");
     let suite_path = suite_of_copies(&dir, &["S"]);
     let out = dir.join("out");
     let mut c = command(suite_path, out.clone());
@@ -170,7 +163,7 @@ fn regions_of(scenario: &Path) -> usize {
 
 #[test]
 fn a_suite_killed_part_way_resumes_with_every_task_once_and_none_recomputed() {
-    let dir = temp_dir("kill");
+    let dir = common::temp_dir("kill");
     let suite_path = suite_of_copies(&dir, &["S", "L", "R", "P"]);
     let out = dir.join("out");
     let results = out.join("results.jsonl");

@@ -2,7 +2,7 @@
 //! checked from the plan file's raw numbers by independent computations: force and torque
 //! balance, friction cones, locations in their regions, sticking, and a re-integration.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::admm::AdmmStatus;
 use dexplan::plan::plan_file::ContactPlan;
@@ -175,7 +175,7 @@ fn hand_picked_sequences_are_feasible_and_physically_consistent() {
             }
         }
         assert!(e.feasible && e.reward > 0.0, "{name}");
-        // The remaining D is the integration scheme's own (see tests/desired_wrench.rs).
+        // The remaining D is the integration scheme's own (see tests/behaviour/desired_wrench.rs).
         assert!(e.distance <= 0.005, "{name}: D = {}", e.distance);
     }
 }
@@ -225,8 +225,7 @@ fn re_integrating_the_plan_gives_its_final_pose() {
 fn the_plan_file_round_trips_and_other_formats_are_refused() {
     let task = common::primitive("L");
     let plan = score_sequence(&task, &ContactSequence::parse(HAND[3].1, 2).unwrap()).unwrap();
-    let dir = std::env::temp_dir().join(format!("dexplan-plan-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("plan");
     let path = dir.join("plan.json");
     std::fs::write(&path, serde_json::to_string(&plan).unwrap()).unwrap();
     let back = ContactPlan::load(&path).unwrap();

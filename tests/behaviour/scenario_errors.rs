@@ -1,7 +1,7 @@
 //! Bad scenario input: every class of invalid value is refused with an error that names the
 //! file and the field, and nothing panics.
 
-mod common;
+use crate::common;
 
 use dexplan::scenario::Scenario;
 

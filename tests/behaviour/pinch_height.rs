@@ -5,7 +5,7 @@
 //! region at the step's pose), and against the same plan with the rows off (`pinch_height = 0`),
 //! where the contacts sit at the centre's height, where the lever cost pulls them.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::Problem;
 use dexplan::plan::plan_file::ContactPlan;

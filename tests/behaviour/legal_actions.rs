@@ -1,6 +1,6 @@
 //! The legal-action rules on tasks where the legal set is known by hand.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::Problem;
 use dexplan::plan::modes::{Mode, ModeRules};

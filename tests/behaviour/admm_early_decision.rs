@@ -5,7 +5,7 @@
 //! first iteration's step solutions); a run at a fixed point off balance ends in a few
 //! iterations with the verdict and pose error of the patient run.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::admm::AdmmStatus;
 use dexplan::plan::score::score_sequence;

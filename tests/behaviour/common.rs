@@ -21,11 +21,21 @@ pub fn primitive(name: &str) -> Problem {
     scenario(name).problem
 }
 
+/// A fresh, empty temporary folder named after `tag`, of its own for every call: the tests
+/// run as threads of one process, so the process id alone does not keep them apart.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = format!("dexplan-test-{}-{call}-{tag}", std::process::id());
+    let dir = std::env::temp_dir().join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 /// Writes `text` to a fresh scenario file in a temporary folder and returns its path.
 pub fn scenario_file(tag: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dexplan-test-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("{tag}.toml"));
+    let path = temp_dir(tag).join(format!("{tag}.toml"));
     std::fs::write(&path, text).unwrap();
     path
 }

@@ -2,17 +2,10 @@
 //! and merged give the same lines and report as the campaign run whole; a variant run alone by
 //! its index gives its line; a rerun resumes everything; a bad campaign file names its field.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dexplan-campaign-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A campaign of 2 variants of S and 2 of L (fast primitives) with task and world draws.
 fn campaign_file(dir: &Path) -> PathBuf {
@@ -75,7 +68,7 @@ fn report_body(dir: &Path) -> String {
 
 #[test]
 fn merged_shards_equal_the_whole_campaign() {
-    let dir = temp_dir("shards");
+    let dir = common::temp_dir("shards");
     let file = campaign_file(&dir);
     let f = file.to_str().unwrap();
     let whole = dir.join("whole");
@@ -156,7 +149,7 @@ fn merged_shards_equal_the_whole_campaign() {
 
 #[test]
 fn a_bad_campaign_file_names_its_field() {
-    let dir = temp_dir("bad");
+    let dir = common::temp_dir("bad");
     campaign_file(&dir);
     let cases = [
         ("[task]\nmass_kg = [1.0, 0.5]\n", "task.mass_kg"),

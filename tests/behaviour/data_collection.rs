@@ -1,7 +1,7 @@
 //! Self-play data collection: samples consistent with the search rules and its results, and a
 //! collection that grows and survives a cut-off write.
 
-mod common;
+use crate::common;
 
 use dexplan::learn::tasks::composite_task;
 use dexplan::learn::{CollectSettings, Dataset, collect};
@@ -20,8 +20,7 @@ fn settings(tasks: usize) -> CollectSettings {
 }
 
 fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("dexplan-data-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("data");
     dir.join(name)
 }
 

@@ -1,7 +1,7 @@
 //! Environment contacts along the primitives: pivot edge kept on the ground with 2 contacts,
 //! none once lifted, 4 sliding contacts while sliding.
 
-mod common;
+use crate::common;
 
 #[test]
 fn pivoting_keeps_its_edge_on_the_ground_with_two_contacts() {

@@ -1,6 +1,6 @@
 //! Recordings: `--record` writes an .rrd that the matching Rerun command verifies.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -22,8 +22,7 @@ use common::dexplan;
 
 #[test]
 fn run_and_plan_recordings_verify_with_the_rerun_command() {
-    let dir = std::env::temp_dir().join(format!("dexplan-rrd-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("rrd");
     let run_rrd = dir.join("run.rrd");
     let plan_rrd = dir.join("plan.rrd");
     let out = dexplan(&[

@@ -5,7 +5,7 @@
 //! field (the step's, e.g. `steps[10].fingers[0].force_world`) and the reason; the unedited
 //! plan passes.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::plan_file::{ContactPlan, PlanMismatch};
 use dexplan::plan::score::score_sequence;

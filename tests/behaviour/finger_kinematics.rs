@@ -1,6 +1,6 @@
 //! Finger kinematics: the Jacobian against finite differences, and IK round trips.
 
-mod common;
+use crate::common;
 
 use dexplan::world::{IkSettings, JointAngles};
 use rand::{Rng, SeedableRng};

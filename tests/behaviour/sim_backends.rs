@@ -3,7 +3,7 @@
 //! target in free space, and the same joint angles give the same tip position in the
 //! kinematics and in the simulator.
 
-mod common;
+use crate::common;
 
 use dexplan::sim::impedance::{TipReference, torques};
 use dexplan::sim::{Backend, Scene, SimSettings, Simulator};

@@ -2,7 +2,7 @@
 //! `suite` and `table3` called from Rust with typed options, their files written and read back,
 //! and a suite resumed.
 
-mod common;
+use crate::common;
 
 use dexplan::commands::planning::{
     EvaluateManyOptions, EvaluateOptions, PlanOutputs, evaluate, evaluate_many,
@@ -14,13 +14,6 @@ use dexplan::plan::plan_file::ContactPlan;
 use dexplan::sim::Backend;
 use dexplan::suite::SuiteEvent;
 use std::path::PathBuf;
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dexplan-lib-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A suite file in `dir` listing shipped primitives.
 fn suite_file(dir: &std::path::Path, names: &[&str]) -> PathBuf {
@@ -40,7 +33,7 @@ fn suite_file(dir: &std::path::Path, names: &[&str]) -> PathBuf {
 
 #[test]
 fn an_evaluated_plan_file_reads_back_and_executes() {
-    let dir = temp_dir("evaluate");
+    let dir = common::temp_dir("evaluate");
     let plan_file = dir.join("plan.json");
     let scenario = common::repo("scenarios/primitives/S.toml");
     let report = evaluate(&EvaluateOptions {
@@ -72,7 +65,7 @@ fn an_evaluated_plan_file_reads_back_and_executes() {
 
 #[test]
 fn a_file_of_sequences_is_scored_in_order_and_a_bad_line_is_named() {
-    let dir = temp_dir("many");
+    let dir = common::temp_dir("many");
     let scenario = common::repo("scenarios/primitives/R.toml");
     let texts = ["1,4 1,0 1,5 1,5 1,5 1,5", "3,4 3,0 3,5 3,5 3,5 3,5"];
     let file = dir.join("sequences.txt");
@@ -111,7 +104,7 @@ fn a_file_of_sequences_is_scored_in_order_and_a_bad_line_is_named() {
 
 #[test]
 fn a_suite_writes_its_results_and_resumes_them() {
-    let dir = temp_dir("suite");
+    let dir = common::temp_dir("suite");
     let command = SuiteCommand {
         suite: suite_file(&dir, &["S", "L"]),
         threads: 2,
@@ -170,7 +163,7 @@ fn a_suite_writes_its_results_and_resumes_them() {
 
 #[test]
 fn table3_writes_a_row_per_task_and_setting() {
-    let dir = temp_dir("table3");
+    let dir = common::temp_dir("table3");
     let command = Table3Command {
         suite: suite_file(&dir, &["R"]),
         seeds: 1,

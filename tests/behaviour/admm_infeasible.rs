@@ -1,6 +1,6 @@
 //! Sequences that cannot work come back infeasible with reward 0, as a status, not a panic.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::admm::AdmmStatus;
 use dexplan::plan::score::score_sequence;

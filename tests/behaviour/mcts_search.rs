@@ -2,7 +2,7 @@
 //! reproducibility, parallel rounds, greedy first rollouts, and clear statuses when nothing
 //! is feasible.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::Problem;
 use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchOutcome, SearchStatus, plan, puct_best};

@@ -1,7 +1,7 @@
 //! The simulation commands' errors: a bad backend name, and a plan file made for another
 //! scenario, are clear errors (exit code 2).
 
-mod common;
+use crate::common;
 
 use common::dexplan;
 
@@ -15,8 +15,7 @@ fn a_bad_backend_name_is_a_clear_error() {
 
 #[test]
 fn a_plan_for_another_scenario_is_refused() {
-    let dir = std::env::temp_dir().join(format!("dexplan-mismatch-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("mismatch");
     let plan = dir.join("plan.json");
     let out = dexplan(&[
         "plan",

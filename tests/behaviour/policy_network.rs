@@ -1,7 +1,7 @@
 //! The policy-value network and the classifier: output shapes, masking of illegal actions, the
 //! classifier gate of the learned guide, and model files (round trip, corrupt, mismatched).
 
-mod common;
+use crate::common;
 
 use dexplan::learn::features::ActionSpace;
 use dexplan::learn::net::{Batch, NetKind, StateView};
@@ -126,8 +126,7 @@ fn the_classifier_gates_the_policy() {
 }
 
 fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("dexplan-model-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("model");
     dir.join(name)
 }
 

@@ -1,7 +1,7 @@
 //! The desired wrench: a static cube needs exactly its weight; replaying the desired wrench
 //! through the integrator lands near the goal.
 
-mod common;
+use crate::common;
 
 use dexplan::dynamics::{PoseError, integrate};
 use dexplan::motion::se3;

@@ -3,10 +3,11 @@
 //! refused with an error naming the file and the field or line, or accepted with finite
 //! results; never a panic. The full campaign is `cargo run --example fuzz` (reports/fuzz.md).
 
-#[path = "../examples/fuzz/harness.rs"]
+#[path = "../../examples/fuzz/harness.rs"]
 #[allow(dead_code)]
 mod harness;
 
+use crate::common;
 use harness::{FORMATS, Fuzzer, Verdict};
 
 #[test]
@@ -15,7 +16,7 @@ fn no_input_panics_or_is_silently_accepted() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(200);
-    let dir = std::env::temp_dir().join(format!("dexplan-fuzz-test-{}", std::process::id()));
+    let dir = common::temp_dir("fuzz-test");
     harness::quiet_in_cases();
     let fuzzer = Fuzzer::new(&dir);
     let mut bad = Vec::new();

@@ -3,7 +3,7 @@
 //! Both are statuses of an infeasible evaluation with reward 0 and finite numbers, never a
 //! panic, and the command line prints them as such.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::admm::AdmmStatus;
 use dexplan::plan::score::score_sequence;

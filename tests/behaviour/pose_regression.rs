@@ -2,7 +2,7 @@
 //! farther from its goals than the committed baseline (`reports/baseline_rapier.json`) plus
 //! 0.5 cm and 2.5°. Re-bless with the command in the README.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::policy::Uniform;
 use dexplan::report::baseline::Baseline;

@@ -1,7 +1,7 @@
 //! The `plan` command: every Table II primitive with seed 0 finds a feasible plan within 50
 //! evaluations; a hopeless task ends with a clear status and exit code 1.
 
-mod common;
+use crate::common;
 
 use common::dexplan;
 

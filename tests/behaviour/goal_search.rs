@@ -3,7 +3,7 @@
 //! answers "unreachable" with the reason when no composition reaches the goal, skips what an
 //! exhausted search already ruled out, and refuses bad goals naming the field and the file.
 
-mod common;
+use crate::common;
 
 use dexplan::plan::mcts::{SearchStatus, plan};
 use dexplan::plan::policy::Uniform;

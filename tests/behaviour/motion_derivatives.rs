@@ -1,7 +1,7 @@
 //! Desired motions: twist and acceleration of every primitive against central differences of
 //! the poses on a fine time grid, and the screw shapes (pivot edge, arcs).
 
-mod common;
+use crate::common;
 
 use dexplan::motion::{Goal, Primitive, screw_state, se3};
 use dexplan::world::BoxObject;
