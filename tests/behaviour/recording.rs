@@ -1,4 +1,5 @@
-//! Recordings: `--record` writes an .rrd that the matching Rerun command verifies.
+//! Recordings: `--record` writes an .rrd that the matching Rerun command verifies and decodes
+//! to the plan's own numbers.
 
 use crate::common;
 
@@ -20,6 +21,39 @@ fn rerun() -> PathBuf {
 
 use common::dexplan;
 
+/// Runs `rerun ARGS`, returning stdout and stderr together.
+fn rerun_output(args: &[&str], file: &std::path::Path) -> (bool, String) {
+    let out = Command::new(rerun())
+        .args(args)
+        .arg(file)
+        .env("RERUN_ANALYTICS", "false")
+        .output()
+        .expect("rerun runs");
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    (out.status.success(), text)
+}
+
+/// The (index, value) rows of the one-scalar entity `entity` in rerun's table print of a
+/// recording (`rrd print -vvv`): the second and third cells of every row line of its chunks.
+fn printed_scalars(print: &str, entity: &str) -> Vec<(i64, f64)> {
+    let mut rows = Vec::new();
+    let mut inside = false;
+    for line in print.lines() {
+        if line.starts_with("Chunk(") {
+            inside = line.ends_with(&format!("- {entity} - "));
+        } else if inside && line.contains("row_") {
+            let cells: Vec<&str> = line
+                .split('┆')
+                .map(|c| c.trim_matches([' ', '│']))
+                .collect();
+            let value = cells[2].trim_matches(['[', ']']);
+            rows.push((cells[1].parse().unwrap(), value.parse().unwrap()));
+        }
+    }
+    rows
+}
+
 #[test]
 fn run_and_plan_recordings_verify_with_the_rerun_command() {
     let dir = common::temp_dir("rrd");
@@ -36,11 +70,14 @@ fn run_and_plan_recordings_verify_with_the_rerun_command() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let plan_json = dir.join("plan.json");
     let out = dexplan(&[
         "plan",
         "scenarios/primitives/S.toml",
         "--record",
         plan_rrd.to_str().unwrap(),
+        "--out",
+        plan_json.to_str().unwrap(),
     ]);
     assert!(
         out.status.success(),
@@ -53,31 +90,29 @@ fn run_and_plan_recordings_verify_with_the_rerun_command() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, ["plan.rrd", "run.rrd"]);
+    assert_eq!(names, ["plan.json", "plan.rrd", "run.rrd"]);
+    // dexplan writes no RRD footer (the chunk index rerun adds for random access into large
+    // files; the viewer loads files without one), so `verify` is told not to require it.
     for file in [&run_rrd, &plan_rrd] {
-        let v = Command::new(rerun())
-            .args(["rrd", "verify"])
-            .arg(file)
-            .env("RERUN_ANALYTICS", "false")
-            .output()
-            .expect("rerun runs");
+        let (ok, text) = rerun_output(&["rrd", "verify", "--check-footers", "false"], file);
         assert!(
-            v.status.success()
-                && String::from_utf8_lossy(&v.stderr).contains("verified without error"),
-            "{}: {}{}",
-            file.display(),
-            String::from_utf8_lossy(&v.stdout),
-            String::from_utf8_lossy(&v.stderr)
+            ok && text.contains("verified without error"),
+            "{}: {text}",
+            file.display()
         );
     }
+    // rerun's decoder reads back the plan's torque residual at every plan step, bit for bit.
+    let (ok, print) = rerun_output(&["rrd", "print", "-vvv"], &plan_rrd);
+    assert!(ok, "{print}");
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan_json).unwrap()).unwrap();
+    let expected: Vec<(i64, f64)> = (plan["steps"].as_array().unwrap().iter().enumerate())
+        .map(|(k, s)| (k as i64, s["residual"]["torque"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(expected.len(), 48);
+    assert_eq!(printed_scalars(&print, "/plan/torque_residual"), expected);
     // The execution recording holds both timelines and the scene's entities.
-    let stats = Command::new(rerun())
-        .args(["rrd", "stats"])
-        .arg(&run_rrd)
-        .output()
-        .expect("rerun runs");
-    let text = String::from_utf8_lossy(&stats.stdout).to_string()
-        + &String::from_utf8_lossy(&stats.stderr);
+    let (_, text) = rerun_output(&["rrd", "stats"], &run_rrd);
     for needle in [
         "sim_time",
         "plan_step",
