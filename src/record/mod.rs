@@ -1,6 +1,7 @@
 //! Rerun recordings (`.rrd`): static scene geometry once, the plan on a `plan_step` timeline,
 //! and an execution on a `sim_time` timeline (object, desired ghost, finger links and tips,
-//! planned contact points and force arrows, actual contact points, pose error scalars).
+//! planned contact points and force arrows, actual contact points with their normal forces, pose
+//! error scalars).
 
 mod archetypes;
 mod ipc;
@@ -72,6 +73,8 @@ fn transform(pose: &Isometry3<f64>) -> Vec<Component> {
 /// Planned contact and ground force arrows.
 const PLAN_RED: u32 = rgb(255, 60, 60);
 const GROUND_GREEN: u32 = rgb(80, 200, 80);
+/// Simulated contacts and their normal forces.
+const YELLOW: u32 = rgb(255, 255, 0);
 
 /// A recording being written to an `.rrd` file.
 pub struct Recorder {
@@ -249,8 +252,14 @@ impl ExecutionObserver for Recorder {
         }
         self.planned_contacts(s);
         let actual: Vec<[f32; 3]> = s.contacts.iter().map(|c| p3(&c.point)).collect();
-        let yellow = Some(rgb(255, 255, 0));
-        self.log("world/actual_contacts", points(actual, 0.004, yellow));
+        let normals: Vec<[f32; 3]> = (s.contacts.iter())
+            .map(|c| v3(&(c.force * ARROW_SCALE)))
+            .collect();
+        self.log(
+            "world/actual_forces",
+            arrows(normals, actual.clone(), YELLOW),
+        );
+        self.log("world/actual_contacts", points(actual, 0.004, Some(YELLOW)));
         self.log("error/position_cm", scalar(s.error.cm()));
         self.log("error/angle_deg", scalar(s.error.deg()));
     }

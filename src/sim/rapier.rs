@@ -494,3 +494,51 @@ impl Simulator for RapierSim {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cube spinning about z on the ground (fingers far above) slows by Coulomb friction at
+    /// the four corners of its base, as the planner models the ground: α = μₑ m g r / I_zz with
+    /// r the half diagonal of the base (closed form). Returns (measured, closed-form) α.
+    fn spin_down(settings: &SimSettings) -> (f64, f64) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = dir.join("scenarios/primitives/S.toml");
+        let task = crate::scenario::Scenario::load(&path).unwrap().problem.task;
+        let scene = Scene::of(&task);
+        let mut sim = RapierSim::new(&scene, settings).unwrap();
+        for _ in 0..500 {
+            sim.step();
+        }
+        let omega = 10.0f64;
+        sim.world.bodies[sim.object.body].set_angvel(Vector::new(0.0, 0.0, omega as f32), true);
+        let steps = 10;
+        for _ in 0..steps {
+            sim.step();
+        }
+        let measured = (omega - sim.object().angular_velocity.z) / (steps as f64 * sim.dt());
+        let h = scene.object.half_extents();
+        let r = (h.x * h.x + h.y * h.y).sqrt();
+        let expected = scene.ground.mu * scene.object.mass * GRAVITY.z.abs() * r
+            / scene.object.inertia[(2, 2)];
+        (measured, expected)
+    }
+
+    #[test]
+    fn a_spinning_cube_slows_as_coulomb_friction_at_its_base_corners() {
+        // Measured 2026-12-16: 341.9, 335.4 and 333.5 rad/s² at 2, 8 and 32 solver iterations
+        // against 333.0 in closed form.
+        for iterations in [2, 8] {
+            let settings = SimSettings {
+                solver_iterations: iterations,
+                ..SimSettings::default()
+            };
+            let (measured, expected) = spin_down(&settings);
+            assert!(
+                (measured / expected - 1.0).abs() < 0.05,
+                "{iterations} iterations: {measured} rad/s² against {expected}"
+            );
+        }
+    }
+}
