@@ -16,15 +16,17 @@ declare -a names=(
   "friction margin 0.3, ground floor 1 N, pinches from above, up to 8 plans tried (the defaults)"
   "the defaults with SPEC §6's impedance (P = 100 N/m, D = 5 N·s/m)"
   "the defaults with stiffer impedance (P = 500 N/m, D = 10 N·s/m)"
+  "the defaults with the finger cones narrowed by 50 % (ground still 30 %)"
 )
 declare -a snippets=(
-  '[planner.admm]\nfriction_margin = 0.0\nmin_ground_normal = 0.0\npinch_height = 0.0\n[sim]\nmax_plans = 1\n'
+  '[planner.admm]\nfriction_margin = 0.0\nground_friction_margin = 0.0\nmin_ground_normal = 0.0\npinch_height = 0.0\n[sim]\nmax_plans = 1\n'
   '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 0.0\npinch_height = 0.0\n[sim]\nmax_plans = 1\n'
   '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 1.0\npinch_height = 0.0\n[sim]\nmax_plans = 1\n'
   '[sim]\nmax_plans = 1\n'
   ''
   '[sim.impedance]\nstiffness = 100.0\ndamping = 5.0\n'
   '[sim.impedance]\nstiffness = 500.0\ndamping = 10.0\n'
+  '[planner.admm]\nfriction_margin = 0.5\n'
 )
 {
   echo "# What makes a plan executable (Rapier, open loop)"

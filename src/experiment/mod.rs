@@ -31,6 +31,7 @@ impl Constraints {
         if self == Constraints::Paper {
             let admm = &mut p.settings_mut().admm;
             admm.friction_margin = 0.0;
+            admm.ground_friction_margin = 0.0;
             admm.min_ground_normal = 0.0;
             admm.pinch_height = 0.0;
         }

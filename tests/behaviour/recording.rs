@@ -111,6 +111,35 @@ fn run_and_plan_recordings_verify_with_the_rerun_command() {
         .collect();
     assert_eq!(expected.len(), 48);
     assert_eq!(printed_scalars(&print, "/plan/torque_residual"), expected);
+    // rerun's chunk store takes every row of the execution recording: `rrd optimize` loads it
+    // and writes it out again with rerun's own encoder (footer included), which then verifies
+    // fully and holds the same number of rows.
+    let optimized = dir.join("run-optimized.rrd");
+    let out = Command::new(rerun())
+        .args(["rrd", "optimize"])
+        .arg(&run_rrd)
+        .arg("-o")
+        .arg(&optimized)
+        .env("RERUN_ANALYTICS", "false")
+        .output()
+        .expect("rerun runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (ok, text) = rerun_output(&["rrd", "verify"], &optimized);
+    assert!(ok && text.contains("verified without error"), "{text}");
+    let rows = |file: &std::path::Path| {
+        let (ok, text) = rerun_output(&["rrd", "stats"], file);
+        assert!(ok, "{text}");
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("num_rows ="))
+            .map(str::to_string);
+        line.unwrap_or_else(|| panic!("no num_rows in {text}"))
+    };
+    assert_eq!(rows(&run_rrd), rows(&optimized));
     // The execution recording holds both timelines and the scene's entities.
     let (_, text) = rerun_output(&["rrd", "stats"], &run_rrd);
     for needle in [

@@ -93,6 +93,17 @@ fn negative_friction() {
 }
 
 #[test]
+fn friction_margins_outside_zero_to_one() {
+    for field in ["friction_margin", "ground_friction_margin"] {
+        for value in ["1.0", "-0.1"] {
+            let text = format!("{}[planner.admm]\n{field} = {value}\n", with("", ""));
+            let err = refused(field, &text, field);
+            assert!(err.contains("must be in [0, 1)"), "{err}");
+        }
+    }
+}
+
+#[test]
 fn not_a_number() {
     let e = refused(
         "nan",

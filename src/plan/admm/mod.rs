@@ -80,9 +80,15 @@ pub struct AdmmSettings {
     pub torque_tolerance: f64,
     /// … and no location moved more than this in the last iteration [m] (default 1e-5).
     pub location_tolerance: f64,
-    /// Forces are kept in cones narrowed to (1 − margin)·μ (default 0.3, chosen from
-    /// simulations; 0 is the paper's problem).
+    /// Finger forces are kept in cones narrowed to (1 − margin)·μ (default 0.3, chosen from
+    /// simulations; 0 is the paper's problem). What the margin leaves is the fingertips'
+    /// reserve for the impedance controller's corrections in simulation (0.5 turns the shipped
+    /// R within 0.1° on Rapier instead of 10°, but not the campaign's variants: see the
+    /// README's "Campaigns").
     pub friction_margin: f64,
+    /// Ground forces are kept in cones narrowed to (1 − margin)·μₑ (default 0.3; 0 is the
+    /// paper's problem).
+    pub ground_friction_margin: f64,
     /// Least normal force of every ground contact [N] (default 1, chosen from simulations;
     /// 0 is the paper's problem).
     pub min_ground_normal: f64,
@@ -126,6 +132,7 @@ impl Default for AdmmSettings {
             torque_tolerance: 1e-6,
             location_tolerance: 1e-5,
             friction_margin: 0.3,
+            ground_friction_margin: 0.3,
             min_ground_normal: 1.0,
             ground_floor_share: 0.85,
             max_force: 10.0,
@@ -158,13 +165,12 @@ impl AdmmSettings {
         at_least_one("max_iterations", self.max_iterations)?;
         positive("torque_tolerance", self.torque_tolerance)?;
         positive("location_tolerance", self.location_tolerance)?;
-        let m = self.friction_margin;
-        require(
-            "friction_margin",
-            m,
-            (0.0..1.0).contains(&m),
-            "must be in [0, 1)",
-        )?;
+        for (name, m) in [
+            ("friction_margin", self.friction_margin),
+            ("ground_friction_margin", self.ground_friction_margin),
+        ] {
+            require(name, m, (0.0..1.0).contains(&m), "must be in [0, 1)")?;
+        }
         non_negative("min_ground_normal", self.min_ground_normal)?;
         let share = self.ground_floor_share;
         let valid = share > 0.0 && share <= 1.0;

@@ -296,10 +296,9 @@ impl Qp {
         self.force_balance(s, task.wrenches[t].force);
         let floor = ground_floor(settings, task.wrenches[t].force.z, s.slots.ground.len());
         self.force_bounds(s, settings, floor);
-        let narrow = 1.0 - settings.friction_margin;
         let mu = Friction {
-            finger: narrow * task.object.mu,
-            ground: narrow * task.ground.mu,
+            finger: (1.0 - settings.friction_margin) * task.object.mu,
+            ground: (1.0 - settings.ground_friction_margin) * task.ground.mu,
         };
         self.friction_cones(s, mu);
     }
@@ -445,7 +444,7 @@ fn ground_floor(settings: &AdmmSettings, lift: f64, contacts: usize) -> f64 {
     }
 }
 
-/// Friction coefficients narrowed by the friction margin.
+/// Friction coefficients narrowed by the friction margins.
 #[derive(Debug, Clone, Copy)]
 struct Friction {
     /// Finger on object, (1 − δ) μ.
@@ -676,8 +675,7 @@ mod tests {
         };
         let row = |a: Vec<f64>, b: f64| DenseRow { a, b };
         let mut rows = DenseRows::default();
-        let narrow = 1.0 - settings.friction_margin;
-        let mu = task.object.mu * narrow;
+        let mu = task.object.mu * (1.0 - settings.friction_margin);
         // The floor written out again: min(f_min, share · f_z / contacts).
         let contacts = s.ground.len().max(1) as f64;
         let lift = task.wrenches[t].force.z.max(0.0);
@@ -704,7 +702,7 @@ mod tests {
                 Some(_) => rows.nonneg.push(row(unit(at(g.var), -1.0), -floor)),
                 None => {
                     rows.nonneg.push(row(unit(at(g.var) + 2, -1.0), -floor));
-                    let mu_g = task.ground.mu * narrow;
+                    let mu_g = task.ground.mu * (1.0 - settings.ground_friction_margin);
                     rows.soc.push(row(unit(at(g.var) + 2, -mu_g), 0.0));
                     rows.soc.push(row(unit(at(g.var), -1.0), 0.0));
                     rows.soc.push(row(unit(at(g.var) + 1, -1.0), 0.0));
