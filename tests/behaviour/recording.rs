@@ -115,19 +115,9 @@ fn run_and_plan_recordings_verify_with_the_rerun_command() {
     // and writes it out again with rerun's own encoder (footer included), which then verifies
     // fully and holds the same number of rows.
     let optimized = dir.join("run-optimized.rrd");
-    let out = Command::new(rerun())
-        .args(["rrd", "optimize"])
-        .arg(&run_rrd)
-        .arg("-o")
-        .arg(&optimized)
-        .env("RERUN_ANALYTICS", "false")
-        .output()
-        .expect("rerun runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let target = optimized.to_str().unwrap();
+    let (ok, text) = rerun_output(&["rrd", "optimize", "-o", target], &run_rrd);
+    assert!(ok, "{text}");
     let (ok, text) = rerun_output(&["rrd", "verify"], &optimized);
     assert!(ok && text.contains("verified without error"), "{text}");
     let rows = |file: &std::path::Path| {
