@@ -30,6 +30,17 @@ pub struct ScoreSettings {
     pub require_balance: bool,
 }
 
+impl ScoreSettings {
+    /// The largest angle error a feasible plan may have at any step [rad]: D ≤ D_th with
+    /// D = ‖Δp‖ + β·angle bounds it by D_th/β (infinite for β = 0).
+    pub fn angle_allowance(&self) -> f64 {
+        match self.beta > 0.0 {
+            true => self.threshold / self.beta,
+            false => f64::INFINITY,
+        }
+    }
+}
+
 impl Default for ScoreSettings {
     fn default() -> Self {
         Self {
@@ -62,7 +73,15 @@ pub fn score_sequence(
     let settings = problem.settings();
     seq.check(task)?;
     let started = Instant::now();
-    let sol = admm::solve(task, seq, &settings.admm, None, problem.admm_memory());
+    let allowance = settings.score.angle_allowance();
+    let sol = admm::solve(
+        task,
+        seq,
+        &settings.admm,
+        None,
+        problem.admm_memory(),
+        allowance,
+    );
     let admm_time_s = started.elapsed().as_secs_f64();
     let solved = has_solution(sol.status, settings.score.require_balance);
     let applied = applied_wrenches(task, seq, &sol);

@@ -8,6 +8,7 @@ mod admm_infeasible;
 mod admm_primitives;
 mod admm_stall;
 mod admm_statuses;
+mod admm_torque_test;
 mod campaign_shards;
 mod data_collection;
 mod desired_wrench;

@@ -104,6 +104,18 @@ fn friction_margins_outside_zero_to_one() {
 }
 
 #[test]
+fn torque_test_residual_not_positive() {
+    for value in ["0.0", "-1e-3", "inf"] {
+        let text = format!(
+            "{}[planner.admm]\ntorque_test_residual = {value}\n",
+            with("", "")
+        );
+        let err = refused("torque_test", &text, "torque_test_residual");
+        assert!(err.contains("must be a positive number"), "{err}");
+    }
+}
+
+#[test]
 fn not_a_number() {
     let e = refused(
         "nan",

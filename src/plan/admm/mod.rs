@@ -11,18 +11,24 @@
 //! stopping when max_t ‖G_t‖ ≤ ε_τ and the locations moved less than ε_x, with ρ raised
 //! whenever the torque residual does not shrink fast enough (see [`AdmmSettings::adapt_rho`]).
 //! Failing sequences end early: a mode whose forces cannot meet the z-update's constraints
-//! ends the run before any iteration ([`ModeForces`]), and a run at the largest ρ whose torque
-//! residuals no longer change ends as `Stalled` ([`AdmmSettings::fixed_point_window`]). What
-//! one run learns that holds for every sequence of the problem is kept in a [`Memory`].
+//! ends the run before any iteration ([`forces`]); a run still far from balance at the largest
+//! ρ tests its modes' torques on a convex relaxation and ends `Infeasible` when one cannot turn
+//! the object closely enough for any plan through it to be feasible ([`relaxation`]); and a run
+//! at the largest ρ whose torque residuals no longer change ends as `Stalled`
+//! ([`AdmmSettings::fixed_point_window`]). What one run learns about modes holds for every
+//! sequence of the problem and is kept in a [`Memory`] ([`ModeVerdicts`]).
 
 mod csc;
 mod forces;
 mod layout;
+mod relaxation;
+mod verdicts;
 mod xstep;
 mod zstep;
 
-pub use forces::ModeForces;
 pub use layout::Block;
+pub use relaxation::SAFETY as TORQUE_TEST_SAFETY;
+pub use verdicts::ModeVerdicts;
 pub use zstep::StepSolutions;
 
 use crate::plan::sequence::ContactSequence;
@@ -114,6 +120,13 @@ pub struct AdmmSettings {
     /// Weight of ‖f_e‖² for ground forces, which cost 4 leaves free; a small value makes the
     /// z-update strictly convex (default 1e-4).
     pub ground_force_weight: f64,
+    /// Test the torques of a run's modes on a convex relaxation once its torque residual is
+    /// above `torque_test_residual` after an iteration (default true; see `relaxation`). The
+    /// test decides nothing a run could change: a mode that fails it admits no feasible plan.
+    pub torque_test: bool,
+    /// See `torque_test` [N·m] (default 1e-3, a thousand times `torque_tolerance`: runs that
+    /// balance within a few iterations are not held up).
+    pub torque_test_residual: f64,
 }
 
 impl Default for AdmmSettings {
@@ -140,6 +153,8 @@ impl Default for AdmmSettings {
             solver_tolerance: 1e-8,
             threads: 2,
             ground_force_weight: 1e-4,
+            torque_test: true,
+            torque_test_residual: 1e-3,
         }
     }
 }
@@ -191,6 +206,8 @@ impl AdmmSettings {
             "must be in (0, 0.01)",
         )?;
         at_least_one("threads", self.threads)?;
+        let r = self.torque_test_residual;
+        positive("torque_test_residual", r)?;
         non_negative("ground_force_weight", self.ground_force_weight)
     }
 }
@@ -206,7 +223,9 @@ pub enum AdmmStatus {
     Feasible,
     /// Stopped at the iteration limit.
     IterationLimit,
-    /// A sub-problem has no solution (e.g. the forces cannot balance gravity).
+    /// A sub-problem has no solution (e.g. the forces cannot balance gravity), or a mode's
+    /// regions cannot give the torque the motion needs closely enough for any plan through it
+    /// to be feasible (the torque test of `relaxation`).
     Infeasible,
     /// The conic solver failed or produced non-finite numbers.
     NumericalFailure,
@@ -287,27 +306,32 @@ pub struct AdmmSolution {
 /// only how long it takes.
 #[derive(Debug, Clone, Default)]
 pub struct Memory {
-    /// The verdicts of the force test of modes seen before.
-    pub modes: ModeForces,
+    /// The verdicts of the force and torque tests of modes seen before.
+    pub modes: ModeVerdicts,
     /// The first z-update's steps solved before.
     pub steps: StepSolutions,
 }
 
 /// Runs the ADMM for `seq` (checked against `task` beforehand). `memory` must belong to this
-/// task and these settings.
+/// task and these settings; `allowance` is the angle error the score tolerates along the way
+/// [rad] (`inf`: no torque test, see [`relaxation`]), and the same for every run of `memory`.
 pub fn solve(
     task: &Task,
     seq: &ContactSequence,
     settings: &AdmmSettings,
     warm: Option<&WarmStart>,
     memory: &Memory,
+    allowance: f64,
 ) -> AdmmSolution {
     let modes = &memory.modes;
     let admm = Admm {
         task,
+        seq,
         layout: Layout::new(task, seq),
         settings,
         kept: &memory.steps,
+        modes,
+        allowance,
     };
     let mut iterate = Iterate::start(&admm.layout, task.trajectory.len(), settings, warm);
     let mut trace = Vec::new();
@@ -315,9 +339,10 @@ pub fn solve(
         return assemble(task, &admm.layout, iterate, AdmmStatus::Infeasible, trace);
     }
     let status = admm.run(&mut iterate, &mut trace);
+    let layout = &admm.layout;
     match (iterate.forces_found, status) {
-        (true, _) => modes.learn(task, &admm.layout, seq, settings, true),
-        (false, AdmmStatus::Infeasible) => modes.learn(task, &admm.layout, seq, settings, false),
+        (true, _) => forces::learn(modes, task, layout, seq, settings, true),
+        (false, AdmmStatus::Infeasible) => forces::learn(modes, task, layout, seq, settings, false),
         (false, _) => {}
     }
     assemble(task, &admm.layout, iterate, status, trace)
@@ -326,9 +351,13 @@ pub fn solve(
 /// What stays fixed during a run: the task, its variable layout and the settings.
 struct Admm<'a> {
     task: &'a Task,
+    seq: &'a ContactSequence,
     layout: Layout,
     settings: &'a AdmmSettings,
     kept: &'a StepSolutions,
+    modes: &'a ModeVerdicts,
+    /// The angle error the score tolerates along the way [rad].
+    allowance: f64,
 }
 
 impl Admm<'_> {
@@ -364,8 +393,25 @@ impl Admm<'_> {
         }
         trace.push(record);
         stopping_test(self.settings, &record)?;
+        self.torque_test(&record, penalty)?;
         penalty.fixed_point_test(self.settings, &record)?;
         penalty.adapt(self.settings, record.torque_residual, it)
+    }
+
+    /// Once per run, at the first iteration whose torque residual is above
+    /// `torque_test_residual`: tests the torques of the modes not tested yet, and breaks with
+    /// `Infeasible` if one cannot turn the object closely enough ([`relaxation`]).
+    fn torque_test(&self, r: &IterationRecord, penalty: &mut Penalty) -> ControlFlow<AdmmStatus> {
+        let s = self.settings;
+        if !s.torque_test || penalty.torque_tested || r.torque_residual <= s.torque_test_residual {
+            return ControlFlow::Continue(());
+        }
+        penalty.torque_tested = true;
+        let (task, layout) = (self.task, &self.layout);
+        match relaxation::learn(self.modes, task, layout, self.seq, s, self.allowance) {
+            true => ControlFlow::Break(AdmmStatus::Infeasible),
+            false => ControlFlow::Continue(()),
+        }
     }
 
     /// z ← argmin g(z) + ρ/2 ‖G(x, z) + u‖² at the current locations.
@@ -553,6 +599,8 @@ struct Penalty {
     previous_g: Vec<Vector3<f64>>,
     /// Iterations in a row at the largest ρ whose residuals did not change.
     steady: usize,
+    /// Whether this run has tested its modes' torques.
+    torque_tested: bool,
 }
 
 impl Penalty {
@@ -562,6 +610,7 @@ impl Penalty {
             stalled: 0,
             previous_g: Vec::new(),
             steady: 0,
+            torque_tested: false,
         }
     }
 

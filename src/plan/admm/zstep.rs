@@ -15,7 +15,7 @@
 
 use super::AdmmSettings;
 use super::csc::{Rows, Triplets};
-use super::layout::{Layout, StepSlots};
+use super::layout::{FingerSlot, Layout, StepSlots};
 use crate::pool;
 use crate::task::Task;
 use clarabel::algebra::CscMatrix;
@@ -53,41 +53,49 @@ pub(crate) struct TorqueEntry {
 pub(crate) fn torque_rows(layout: &Layout, levers: &[Vector3<f64>], t: usize) -> Vec<TorqueEntry> {
     let s = &layout.steps[t];
     let mut rows = Vec::with_capacity(9 * (s.fingers.len() + s.ground.len()));
-    let mut cross = |r: &Vector3<f64>, var: usize, dir: Option<Vector3<f64>>| {
-        let k = r.cross_matrix();
-        match dir {
-            None => {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        if k[(i, j)] != 0.0 {
-                            rows.push(TorqueEntry {
-                                row: i,
-                                var: var + j,
-                                coeff: k[(i, j)],
-                            });
-                        }
+    for (f, r) in s.fingers.iter().zip(levers) {
+        cross_entries(r, f.var, None, &mut rows);
+    }
+    for g in &s.ground {
+        cross_entries(&g.lever, g.var, g.sliding, &mut rows);
+    }
+    rows
+}
+
+/// Appends the entries of r × f to `rows`: f is the 3 variables from `var` on, or, with
+/// `dir`, the single variable `var` times the direction `dir`.
+pub(crate) fn cross_entries(
+    r: &Vector3<f64>,
+    var: usize,
+    dir: Option<Vector3<f64>>,
+    rows: &mut Vec<TorqueEntry>,
+) {
+    let k = r.cross_matrix();
+    match dir {
+        None => {
+            for i in 0..3 {
+                for j in 0..3 {
+                    if k[(i, j)] != 0.0 {
+                        rows.push(TorqueEntry {
+                            row: i,
+                            var: var + j,
+                            coeff: k[(i, j)],
+                        });
                     }
                 }
             }
-            Some(d) => {
-                let col = k * d;
-                for i in 0..3 {
-                    rows.push(TorqueEntry {
-                        row: i,
-                        var,
-                        coeff: col[i],
-                    });
-                }
+        }
+        Some(d) => {
+            let col = k * d;
+            for i in 0..3 {
+                rows.push(TorqueEntry {
+                    row: i,
+                    var,
+                    coeff: col[i],
+                });
             }
         }
-    };
-    for (f, r) in s.fingers.iter().zip(levers) {
-        cross(r, f.var, None);
     }
-    for g in &s.ground {
-        cross(&g.lever, g.var, g.sliding);
-    }
-    rows
 }
 
 /// The exact inputs of one step's sub-problem, as bits: steps with equal keys have equal
@@ -251,14 +259,14 @@ fn width(layout: &Layout, t: usize) -> usize {
 }
 
 /// The slots of a distinct step and where their variables sit in the reduced problem.
-struct StepVars<'a> {
-    slots: &'a StepSlots,
-    offset: usize,
+pub(crate) struct StepVars<'a> {
+    pub slots: &'a StepSlots,
+    pub offset: usize,
 }
 
 impl StepVars<'_> {
     /// Reduced-problem index of the layout's variable `var`.
-    fn local(&self, var: usize) -> usize {
+    pub fn local(&self, var: usize) -> usize {
         self.offset + var - self.slots.vars.start
     }
 
@@ -270,11 +278,11 @@ impl StepVars<'_> {
 
 /// The reduced QP under construction: cost ½zᵀPz (q = 0) and three kinds of rows.
 #[derive(Default)]
-struct Qp {
-    p: Triplets,
-    zero: Rows,
-    nonneg: Rows,
-    soc: Rows,
+pub(crate) struct Qp {
+    pub p: Triplets,
+    pub zero: Rows,
+    pub nonneg: Rows,
+    pub soc: Rows,
 }
 
 impl Qp {
@@ -293,14 +301,21 @@ impl Qp {
     /// of the step but the torque penalty (none of it depends on the locations).
     fn force_terms(&mut self, task: &Task, s: &StepVars, t: usize, settings: &AdmmSettings) {
         self.force_cost(s, settings.ground_force_weight);
+        self.force_constraints(task, s, t, settings);
+    }
+
+    /// Every constraint of step `t` on its forces `s`: balance, bounds, floors and cones.
+    pub fn force_constraints(
+        &mut self,
+        task: &Task,
+        s: &StepVars,
+        t: usize,
+        settings: &AdmmSettings,
+    ) {
         self.force_balance(s, task.wrenches[t].force);
         let floor = ground_floor(settings, task.wrenches[t].force.z, s.slots.ground.len());
         self.force_bounds(s, settings, floor);
-        let mu = Friction {
-            finger: (1.0 - settings.friction_margin) * task.object.mu,
-            ground: (1.0 - settings.ground_friction_margin) * task.ground.mu,
-        };
-        self.friction_cones(s, mu);
+        self.friction_cones(s, Friction::narrowed(task, settings));
     }
 
     /// Σ‖f_c‖² (+ a small weight on ground forces).
@@ -383,13 +398,7 @@ impl Qp {
     fn friction_cones(&mut self, s: &StepVars, mu: Friction) {
         let rows = &mut self.soc;
         for f in &s.slots.fingers {
-            let (r, v) = (rows.next(), s.local(f.var));
-            for i in 0..3 {
-                rows.a.push(r, v + i, mu.finger * f.normal[i]);
-                rows.a.push(r + 1, v + i, -f.tangents[0][i]);
-                rows.a.push(r + 2, v + i, -f.tangents[1][i]);
-            }
-            rows.b.extend([0.0; 3]);
+            finger_cone(rows, mu.finger, f, &[(s.local(f.var), 1.0)]);
         }
         for g in s.slots.ground.iter().filter(|g| g.sliding.is_none()) {
             let (r, v) = (rows.next(), s.local(g.var));
@@ -401,7 +410,7 @@ impl Qp {
     }
 
     /// The finished problem in `n` variables: zero rows, then nonnegative rows, then cones.
-    fn into_conic(self, n: usize) -> Conic {
+    pub fn into_conic(self, n: usize) -> Conic {
         let Qp {
             p,
             zero,
@@ -430,6 +439,20 @@ impl Qp {
     }
 }
 
+/// One finger cone on the force Σ cₖ·vₖ (`terms`: the first of 3 variables vₖ and its
+/// factor cₖ): s = (μ f_n, f·t₁, f·t₂) ∈ SOC(3) with f_n = −n·f.
+pub(crate) fn finger_cone(rows: &mut Rows, mu: f64, slot: &FingerSlot, terms: &[(usize, f64)]) {
+    let r = rows.next();
+    for &(v, c) in terms {
+        for i in 0..3 {
+            rows.a.push(r, v + i, c * mu * slot.normal[i]);
+            rows.a.push(r + 1, v + i, -c * slot.tangents[0][i]);
+            rows.a.push(r + 2, v + i, -c * slot.tangents[1][i]);
+        }
+    }
+    rows.b.extend([0.0; 3]);
+}
+
 /// The least normal force of each of a step's `contacts` ground contacts: `min_ground_normal`,
 /// but all of them together at most `ground_floor_share` of the vertical force `lift` [N] the
 /// step needs from its contacts. Floors above an object's weight would make the fingers press
@@ -446,11 +469,21 @@ fn ground_floor(settings: &AdmmSettings, lift: f64, contacts: usize) -> f64 {
 
 /// Friction coefficients narrowed by the friction margins.
 #[derive(Debug, Clone, Copy)]
-struct Friction {
+pub(crate) struct Friction {
     /// Finger on object, (1 − δ) μ.
-    finger: f64,
+    pub finger: f64,
     /// Object on ground, (1 − δ) μₑ.
-    ground: f64,
+    pub ground: f64,
+}
+
+impl Friction {
+    /// The task's coefficients narrowed by the settings' margins.
+    pub fn narrowed(task: &Task, settings: &AdmmSettings) -> Self {
+        Self {
+            finger: (1.0 - settings.friction_margin) * task.object.mu,
+            ground: (1.0 - settings.ground_friction_margin) * task.ground.mu,
+        }
+    }
 }
 
 /// Solves the z-update. `levers[t][k]` is the lever of finger slot k at step t; `u` the scaled
