@@ -1,9 +1,11 @@
 //! One evaluation (ADMM + integration + plan) of a feasible and of a failing sequence at
 //! T = 48, 96, 192 and 384 (k segments back to back): sliding with the −y face pushed
 //! throughout (feasible) and rotating in place with one finger on +x and the other on the top
-//! (the ADMM stalls: the torque cannot be balanced). Each evaluation starts cold, on a problem
-//! that has learnt nothing (no kept modes or steps), as the first one of a search does. Cost
-//! should grow linearly in T. Run with `cargo bench --profile dev --bench evaluate`.
+//! (the torque cannot be balanced: the torque test rejects it after one iteration), and the
+//! failing one again without the torque test (the ADMM runs on until it stalls), side by side.
+//! Each evaluation starts cold, on a problem that has learnt nothing (no kept modes or steps),
+//! as the first one of a search does. Cost should grow linearly in T. Run with
+//! `cargo bench --profile dev --bench evaluate`.
 
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use dexplan::plan::Problem;
@@ -27,13 +29,15 @@ fn composite(primitive: &str, segments: usize) -> Problem {
 }
 
 fn bench(c: &mut Criterion) {
-    for (name, primitive, mode, feasible) in [
-        ("evaluate_feasible", "S", "3,0", true),
-        ("evaluate_failing", "R", "1,5", false),
+    for (name, primitive, mode, feasible, torque_test) in [
+        ("evaluate_feasible", "S", "3,0", true, true),
+        ("evaluate_failing", "R", "1,5", false, true),
+        ("evaluate_failing_without_torque_test", "R", "1,5", false, false),
     ] {
         let mut group = c.benchmark_group(name);
         for segments in [1, 2, 4, 8] {
-            let problem = composite(primitive, segments);
+            let mut problem = composite(primitive, segments);
+            problem.settings_mut().admm.torque_test = torque_test;
             let modes = vec![mode; problem.task.trajectory.modes()].join(" ");
             let seq = ContactSequence::parse(&modes, 2).expect("valid sequence");
             let plan = score_sequence(&problem, &seq).expect("fits the task");

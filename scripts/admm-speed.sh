@@ -43,11 +43,17 @@ for seg in 2 4 6 8; do
   done
 done
 
-# The working tree's copies: the paper's problem also has its pinches anywhere (a setting
-# that REV may not know).
+# The paper's problem also has its pinches anywhere: in the working tree's copies, and in
+# REV's where REV knows the setting (a commit before it refuses the field).
 mkdir -p "$work/scen-new"
 cp "$work"/scen/*.toml "$work/scen-new/"
 for x in S SC R L P; do printf 'pinch_height = 0.0\n' >> "$work/scen-new/$x.paper.toml"; done
+pinch_for_rev=false
+if "$work/old" evaluate "$work/scen-new/S.paper.toml" --sequence "3,0 3,0 3,0 3,0 3,0 3,0" \
+  > /dev/null 2>&1; then
+  pinch_for_rev=true
+  for x in S SC R L P; do cp "$work/scen-new/$x.paper.toml" "$work/scen/$x.paper.toml"; done
+fi
 
 # REV's searches, every evaluated sequence kept.
 for f in "$work"/scen/*.toml; do
@@ -67,9 +73,9 @@ done
 # then every search's evaluations replayed in order in one process per scenario by the working
 # tree (`evaluate --sequences`), as its own searches would run them (Table III's seeds share
 # one problem, as in `dexplan table3`).
-python3 - "$work" "$rev" "$table1" "$(nproc) cores, $(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | xargs), $(date -u +%F)" <<'PY'
+python3 - "$work" "$rev" "$table1" "$pinch_for_rev" "$(nproc) cores, $(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | xargs), $(date -u +%F)" <<'PY'
 import glob, json, os, statistics, subprocess, sys
-work, rev, table1, machine = sys.argv[1:]
+work, rev, table1, pinch, machine = sys.argv[1:]
 searches = {}  # scenario -> every evaluated sequence, in search order
 for path in sorted(glob.glob(f"{work}/searches/*.json")):
     scen = ".".join(os.path.basename(path).split(".")[:2])
@@ -100,15 +106,28 @@ for scen, seqs in searches.items():
             rows[(scen, text)] = {"scenario": scen, "sequence": text,
                                   "old": evaluate("old", scen, text),
                                   "new": evaluate("new", scen, text)}
-replayed = []  # (row, new in-order record)
+def replay(binary, scen, path):
+    """Every evaluation of one search in order in one process, or None if `binary` cannot."""
+    folder = "scen" if binary == "old" else "scen-new"
+    out = subprocess.run([f"{work}/{binary}", "evaluate", f"{work}/{folder}/{scen}.toml",
+                          "--sequences", path, "--json"], capture_output=True, text=True)
+    if out.returncode != 0:
+        return None
+    return [dict(record(e), time_s=e["time_s"]) for e in map(json.loads, out.stdout.splitlines())]
+
+replayed = []  # (row, old in-order record, new in-order record)
+old_replays = True  # REV replays its searches too (else its alone times stand for them)
 for scen, seqs in searches.items():
     path = f"{work}/{scen}.sequences"
     open(path, "w").write("\n".join(seqs) + "\n")
-    out = subprocess.run([f"{work}/new", "evaluate", f"{work}/scen-new/{scen}.toml", "--sequences",
-                          path, "--json"], capture_output=True, text=True, check=True)
-    for text, line in zip(seqs, out.stdout.splitlines()):
-        e = json.loads(line)
-        replayed.append((rows[(scen, text)], dict(record(e), time_s=e["time_s"])))
+    old = replay("old", scen, path)
+    new = replay("new", scen, path)
+    if new is None:
+        sys.exit(f"the working tree could not replay {scen}")
+    old_replays = old_replays and old is not None
+    for i, text in enumerate(seqs):
+        row = rows[(scen, text)]
+        replayed.append((row, old[i] if old else row["old"], new[i]))
 
 with open("reports/admm-speed.jsonl", "w") as f:
     for r in rows.values():
@@ -125,38 +144,41 @@ def line(label, pairs):
             f"{sum(o) / max(sum(n), 1e-9):.1f} | {med([a['iterations'] for a, _ in pairs]):.0f} | "
             f"{med([b['iterations'] for _, b in pairs]):.0f} |")
 
-def table(title, pairs_of):
+def table(title, triples):
+    """Rows per table and old verdict from (row, old record, new record) triples."""
     out = [title, "",
            "| sequences | count | old median [ms] | new median [ms] | median ratio | total ratio | old iterations (median) | new iterations (median) |",
            "|---|---|---|---|---|---|---|---|"]
     for name, test in [("Table III", lambda s: not s.endswith("table1")),
                        ("Table I", lambda s: s.endswith("table1"))]:
-        sel = [(a, b) for a, b in pairs_of if test(a["scenario"]) if True]
+        sel = [(r, a, b) for r, a, b in triples if test(r["scenario"])]
         if not sel:
             continue
         for verdict, label in [(True, "feasible"), (False, "failing")]:
-            out.append(line(f"{name}, {label}", [(a["old"], b) for a, b in sel
-                                                 if a["old"]["feasible"] == verdict]))
+            out.append(line(f"{name}, {label}", [(a, b) for r, a, b in sel
+                                                 if r["old"]["feasible"] == verdict]))
     return out + [""]
 
-alone = [(r, r["new"]) for r in rows.values()]
+alone = [(r, r["old"], r["new"]) for r in rows.values()]
 md = [f"# ADMM speed and verdicts against {rev}", "",
       f"Every sequence that the searches of commit `{rev}` evaluate (the Table III searches: five "
       "primitives, the paper's constraints and dexplan's defaults, seeds 0–9"
       + (f"; Table I's: the first {table1} tasks of 2, 4, 6 and 8 SC segments, learned and "
          "untrained, budget 50" if table1 != "0" else "")
       + f"), scored by `{rev}` and by the working tree. Times are each evaluation's own "
-      "`wall_time_s` (ADMM, integration and scoring); feasible/failing is the old verdict; "
-      f"`{rev}` is measured one sequence per process, which is what its searches cost too "
-      "(it keeps nothing between evaluations).", "",
+      "`wall_time_s` (ADMM, integration and scoring); feasible/failing is the old verdict. "
+      + ("" if pinch == "true" else "The paper's problem differs in one setting: the working "
+         f"tree's copies set `pinch_height = 0`, which `{rev}` cannot read."), "",
       f"Machine: {machine}  ", "Regenerate: `bash scripts/admm-speed.sh " + rev
       + (f" --table1 {table1}" if table1 != "0" else "") + "`", ""]
-md += table("## In search order (the working tree replays every search's evaluations in one "
-            "process per scenario, with duplicates, as its searches run them)",
-            [(r, b) for r, b in replayed])
+md += table("## In search order (" + ("both replay" if old_replays else "the working tree replays")
+            + " every search's evaluations in one process per scenario, with duplicates, as "
+            "its searches run them" + ("" if old_replays else f"; `{rev}` cannot, so its times "
+                                      "are those alone, which is what its searches cost") + ")",
+            replayed)
 md += table("## Alone (each distinct sequence in its own process, nothing known before)", alone)
 changed = [r for r in rows.values() if r["old"]["feasible"] != r["new"]["feasible"]]
-changed += [r for r, b in replayed if r["old"]["feasible"] != b["feasible"] and r not in changed]
+changed += [r for r, a, b in replayed if a["feasible"] != b["feasible"] and r not in changed]
 md += [f"Verdicts changed: {len(changed)} of {len(rows)} distinct sequences (alone and in "
        "search order).", ""]
 if changed:
@@ -166,7 +188,7 @@ if changed:
         md.append(f"| {r['scenario']} | `{r['sequence']}` | {o['status']}, {o['reward']:.4f}, "
                   f"{o['distance']:.4f} | {n['status']}, {n['reward']:.4f}, {n['distance']:.4f} |")
 dr = max((abs(r["old"]["reward"] - r["new"]["reward"]) for r in rows.values()), default=0.0)
-dr = max([dr] + [abs(r["old"]["reward"] - b["reward"]) for r, b in replayed])
+dr = max([dr] + [abs(a["reward"] - b["reward"]) for r, a, b in replayed])
 md += ["", f"Largest change of a reward: {dr:.2e}.", ""]
 open("reports/admm-speed.md", "w").write("\n".join(md))
 print("\n".join(md))
