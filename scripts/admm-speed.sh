@@ -17,15 +17,21 @@ MUJOCO_DYNAMIC_LINK_DIR=$(bash scripts/setup-mujoco.sh)
 export MUJOCO_DYNAMIC_LINK_DIR
 work=$(mktemp -d)
 trap 'git worktree remove --force "$work/tree" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
+# The working tree first: REV's build in the same target folder overwrites the library's
+# artefacts (same names, newer files), after which cargo finds the working tree up to date
+# and links REV's code. So its sources are touched before its build (an earlier run may have
+# left REV's artefacts) and after REV's, for the next build.
+touch src/lib.rs src/main.rs
+cargo build --quiet --features mujoco
+cp "$CARGO_TARGET_DIR/debug/dexplan" "$work/new"
 if [[ -n ${OLD_BINARY:-} ]]; then # REV's binary, built before
   cp "$OLD_BINARY" "$work/old"
 else
   git worktree add --detach --quiet "$work/tree" "$rev"
   (cd "$work/tree" && cargo build --quiet --features mujoco)
   cp "$CARGO_TARGET_DIR/debug/dexplan" "$work/old"
+  touch src/lib.rs src/main.rs
 fi
-cargo build --quiet --features mujoco
-cp "$CARGO_TARGET_DIR/debug/dexplan" "$work/new"
 mkdir -p "$work/scen" "$work/searches"
 
 # Scenarios: the primitives as they are and under the paper's constraints; Table I's tasks.

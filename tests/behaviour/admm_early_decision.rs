@@ -57,7 +57,7 @@ fn a_run_at_a_fixed_point_ends_early_with_the_same_verdict_and_pose_error() {
     // Rotating with a finger on the top and margins on: the torque residual stays near
     // 0.12 N·m (1e5 times the tolerance) from the third iteration on and stops changing.
     // Second method: the patient run without the fixed-point test, to its 25 stalls. (The
-    // torque test, which decides this sequence after one iteration, is off in both.)
+    // torque test, which decides this sequence after two iterations, is off in both.)
     let text = "1,4 1,0 1,5 1,5 1,5 1,5";
     let mut problem = common::primitive("R");
     problem.settings_mut().admm.torque_test = false;

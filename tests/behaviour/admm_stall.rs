@@ -79,14 +79,14 @@ fn require_balance_refuses_a_stalled_solution_that_ends_near_the_goal() {
 fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
     // Three segments (T = 144), motion seed 1 003 011: this sequence stalls with a torque
     // residual of about 0.4 N·m, spins the cube, and ends 16° from the goal (D < D_th).
-    // The torque test rejects it after one iteration (its turning modes cannot give the
+    // The torque test rejects it after two iterations (its turning modes cannot give the
     // torque); here it is off, to test what decides without it.
     let mut task = composite_task(&common::repo(BASE_SCENARIO), 3, 1_003_011).unwrap();
     let text = "3,5 0,5 1,5 1,5 1,5 1,5 1,5 0,5 4,5 4,5 4,5 4,5 4,5 4,0 4,5 4,5 4,5 4,5";
     let seq = ContactSequence::parse(text, 2).unwrap();
     let tested = score_sequence(&task, &seq).unwrap().evaluation;
     assert_eq!(tested.admm_status, AdmmStatus::Infeasible);
-    assert!(tested.admm_iterations <= 1 && !tested.feasible);
+    assert!(tested.admm_iterations <= 2 && !tested.feasible);
     task.settings_mut().admm.stall_iterations = IMPATIENT;
     task.settings_mut().admm.torque_test = false;
     let threshold = task.settings().score.threshold;

@@ -1,6 +1,6 @@
 //! The torque test: a run still far from balance tests its modes on a convex relaxation of the
 //! bilinear torque, and a mode whose regions cannot turn the object closely enough ends the run
-//! as `Infeasible` after one iteration, and every later sequence through it before any. Its
+//! as `Infeasible` after two iterations, and every later sequence through it before any. Its
 //! verdict is checked against the patient run without the test (to the stall rule): not
 //! feasible either, its integrated motion leaving D_th on the way. Feasible sequences of the
 //! same problem keep their scores bit for bit.
@@ -35,7 +35,7 @@ fn a_mode_that_cannot_turn_the_cube_rejects_every_sequence_through_it() {
         .unwrap()
         .evaluation;
     assert_eq!(first.admm_status, AdmmStatus::Infeasible);
-    assert!(first.admm_iterations <= 1, "{}", first.admm_iterations);
+    assert!(first.admm_iterations <= 2, "{}", first.admm_iterations);
     assert!(!first.feasible);
     assert_eq!(first.reward, 0.0);
     // Another sequence through the same turning modes: decided before any iteration.

@@ -121,7 +121,8 @@ pub struct AdmmSettings {
     /// z-update strictly convex (default 1e-4).
     pub ground_force_weight: f64,
     /// Test the torques of a run's modes on a convex relaxation once its torque residual is
-    /// above `torque_test_residual` after an iteration (default true; see `relaxation`). The
+    /// above `torque_test_residual` after an iteration and shrank by less than `decrease` in it
+    /// (default true; see `relaxation`). The
     /// test decides nothing a run could change: a mode that fails it admits no feasible plan.
     pub torque_test: bool,
     /// See `torque_test` [N·m] (default 1e-3, a thousand times `torque_tolerance`: runs that
@@ -393,22 +394,33 @@ impl Admm<'_> {
         }
         trace.push(record);
         stopping_test(self.settings, &record)?;
-        self.torque_test(&record, penalty)?;
+        self.torque_test(&record, &r.g, penalty)?;
         penalty.fixed_point_test(self.settings, &record)?;
         penalty.adapt(self.settings, record.torque_residual, it)
     }
 
     /// Once per run, at the first iteration whose torque residual is above
-    /// `torque_test_residual`: tests the torques of the modes not tested yet, and breaks with
-    /// `Infeasible` if one cannot turn the object closely enough ([`relaxation`]).
-    fn torque_test(&self, r: &IterationRecord, penalty: &mut Penalty) -> ControlFlow<AdmmStatus> {
+    /// `torque_test_residual` and shrank by less than the factor `decrease` (runs on their way
+    /// to balance are not held up): tests the torques of the modes not tested yet, and breaks
+    /// with `Infeasible` if one cannot turn the object closely enough ([`relaxation`]).
+    fn torque_test(
+        &self,
+        r: &IterationRecord,
+        errors: &[Vector3<f64>],
+        penalty: &mut Penalty,
+    ) -> ControlFlow<AdmmStatus> {
         let s = self.settings;
-        if !s.torque_test || penalty.torque_tested || r.torque_residual <= s.torque_test_residual {
+        let slow = r.torque_residual > s.decrease * penalty.previous;
+        if !s.torque_test
+            || penalty.torque_tested
+            || !slow
+            || r.torque_residual <= s.torque_test_residual
+        {
             return ControlFlow::Continue(());
         }
         penalty.torque_tested = true;
         let (task, layout) = (self.task, &self.layout);
-        match relaxation::learn(self.modes, task, layout, self.seq, s, self.allowance) {
+        match relaxation::learn(self.modes, task, layout, self.seq, s, self.allowance, errors) {
             true => ControlFlow::Break(AdmmStatus::Infeasible),
             false => ControlFlow::Continue(()),
         }

@@ -22,8 +22,9 @@
 //! those three steps, δ ≤ 16 α λ_max / W². The mode fails the test when δ is more than
 //! [`SAFETY`]·(λ_max/λ_min)² times that bound, with α the angle error the score tolerates along
 //! the way (D_th/β): no sequence through it can then be feasible, however its ADMM ends. A mode
-//! whose closest error is within the bound at some step passes (most pass at their middle
-//! step, after one solve).
+//! passes as soon as some step's error is known to be within the bound: the running ADMM
+//! iterate's own (a point of the relaxation, so no solve; most modes pass so), else the closest
+//! one, the middle step's first.
 
 use super::AdmmSettings;
 use super::forces::mode_steps;
@@ -45,7 +46,9 @@ pub const SAFETY: f64 = 2.0;
 
 /// Tests the modes of `seq` whose torque verdict is not known yet, in order, up to the first
 /// that fails, and records their verdicts; `allowance` is the angle error the score tolerates
-/// along the way [rad]. Returns whether some mode failed.
+/// along the way [rad], `errors` an iterate's torque errors τ − τ_des per step (points of the
+/// relaxation: a mode where one is within the bound passes without a solve). Returns whether
+/// some mode failed.
 pub(crate) fn learn(
     verdicts: &ModeVerdicts,
     task: &Task,
@@ -53,6 +56,7 @@ pub(crate) fn learn(
     seq: &ContactSequence,
     settings: &AdmmSettings,
     allowance: f64,
+    errors: &[Vector3<f64>],
 ) -> bool {
     for (m, regions) in seq.modes.iter().enumerate() {
         let verdict = match verdicts.get(ModeTest::Torque, m, regions) {
@@ -63,6 +67,7 @@ pub(crate) fn learn(
                 mode_steps(task, layout, m),
                 settings,
                 allowance,
+                errors,
             ),
         };
         // A numerical failure (or a mode without forces, the force test's business) teaches
@@ -78,13 +83,15 @@ pub(crate) fn learn(
 }
 
 /// Whether the steps `steps` of one mode may apply torques close enough to the desired ones
-/// (module doc); `Ok(false)` when the relaxation proves they cannot.
+/// (module doc); `Ok(false)` when the relaxation proves they cannot. `errors`: torque errors
+/// per step that some forces and locations meeting the constraints give.
 pub(crate) fn torque_within_reach(
     task: &Task,
     layout: &Layout,
     steps: std::ops::Range<usize>,
     settings: &AdmmSettings,
     allowance: f64,
+    errors: &[Vector3<f64>],
 ) -> Result<bool, SubproblemFailure> {
     // The last step's wrench is not integrated.
     let steps = steps.start..steps.end.min(task.trajectory.len().saturating_sub(1));
@@ -96,6 +103,9 @@ pub(crate) fn torque_within_reach(
     let (largest, smallest) = (principal.max(), principal.min());
     let anisotropy = (largest / smallest).powi(2);
     let bound = SAFETY * anisotropy * 16.0 * allowance * largest / (window * window);
+    if steps.clone().any(|t| errors[t].norm() <= bound) {
+        return Ok(true);
+    }
     // The closest errors, the middle step's first: most modes pass there. The other steps'
     // solves are independent and run on the z-update's threads.
     let middle = steps.start + steps.len() / 2;
