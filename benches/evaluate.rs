@@ -32,7 +32,13 @@ fn bench(c: &mut Criterion) {
     for (name, primitive, mode, feasible, torque_test) in [
         ("evaluate_feasible", "S", "3,0", true, true),
         ("evaluate_failing", "R", "1,5", false, true),
-        ("evaluate_failing_without_torque_test", "R", "1,5", false, false),
+        (
+            "evaluate_failing_without_torque_test",
+            "R",
+            "1,5",
+            false,
+            false,
+        ),
     ] {
         let mut group = c.benchmark_group(name);
         for segments in [1, 2, 4, 8] {

@@ -27,7 +27,6 @@ mod xstep;
 mod zstep;
 
 pub use layout::Block;
-pub use relaxation::SAFETY as TORQUE_TEST_SAFETY;
 pub use verdicts::ModeVerdicts;
 pub use zstep::StepSolutions;
 
@@ -420,7 +419,15 @@ impl Admm<'_> {
         }
         penalty.torque_tested = true;
         let (task, layout) = (self.task, &self.layout);
-        match relaxation::learn(self.modes, task, layout, self.seq, s, self.allowance, errors) {
+        match relaxation::learn(
+            self.modes,
+            task,
+            layout,
+            self.seq,
+            s,
+            self.allowance,
+            errors,
+        ) {
             true => ControlFlow::Break(AdmmStatus::Infeasible),
             false => ControlFlow::Continue(()),
         }

@@ -103,14 +103,16 @@ pub(crate) fn torque_within_reach(
     let (largest, smallest) = (principal.max(), principal.min());
     let anisotropy = (largest / smallest).powi(2);
     let bound = SAFETY * anisotropy * 16.0 * allowance * largest / (window * window);
-    if steps.clone().any(|t| errors[t].norm() <= bound) {
+    // A mode fails only on finite numbers above the bound: NaN or an infinite error passes.
+    let beyond = |x: f64| x.is_finite() && x > bound;
+    if !steps.clone().all(|t| beyond(errors[t].norm())) {
         return Ok(true);
     }
     // The closest errors, the middle step's first: most modes pass there. The other steps'
     // solves are independent and run on the z-update's threads.
     let middle = steps.start + steps.len() / 2;
     let first = relaxed_torque_error(task, layout, middle, settings, None)?;
-    if first.norm() <= bound {
+    if !beyond(first.norm()) {
         return Ok(true);
     }
     let others: Vec<usize> = steps.clone().filter(|&t| t != middle).collect();
@@ -121,15 +123,17 @@ pub(crate) fn torque_within_reach(
             .collect::<Result<Vec<_>, _>>()
     };
     let closest = solve_all(None, &others)?;
-    if closest.iter().any(|w| w.norm() <= bound) {
+    if !closest.iter().all(|w| beyond(w.norm())) {
         return Ok(true);
     }
-    let direction = (closest.iter().map(|w| w.normalize()))
-        .fold(first.normalize(), |sum, n| sum + n)
-        .normalize();
+    let sum = (closest.iter().map(|w| w.normalize())).fold(first.normalize(), |sum, n| sum + n);
+    // Directions that cancel leave no common one along which to prove anything.
+    let Some(direction) = sum.try_normalize(1e-9) else {
+        return Ok(true);
+    };
     let steps: Vec<usize> = steps.collect();
     let least = solve_all(Some(&direction), &steps)?;
-    Ok(least.iter().any(|w| direction.dot(w) <= bound))
+    Ok(!least.iter().all(|w| beyond(direction.dot(w))))
 }
 
 /// Over the relaxation of step `t`, the torque error τ − τ_des that is closest to zero
