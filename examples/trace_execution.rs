@@ -1,9 +1,13 @@
 //! Prints an execution of a scenario's plan every 0.2 s: object error, each finger's
-//! reference error and contact forces. `cargo run --example trace_execution -- SCENARIO`.
+//! reference error and contact forces, the first feasible plan of the untrained search, on
+//! Rapier. `cargo run --example trace_execution -- SCENARIO`, or `-- CAMPAIGN INDEX` for a
+//! campaign's variant (planned as believed, executed in its world). `TRACE_TIPS=1` adds each
+//! tip's reference error and where it touches the object, `TRACE_CONTACTS=1` every contact.
 
+use dexplan::campaign::Campaign;
 use dexplan::plan::mcts::plan;
 use dexplan::plan::policy::Uniform;
-use dexplan::scenario::Scenario;
+use dexplan::scenario::{Loaded, Scenario};
 use dexplan::sim::execute::{ExecSample, ExecutionInputs, ExecutionObserver, execute};
 use dexplan::sim::{Backend, ContactBody, Scene};
 
@@ -30,6 +34,42 @@ impl ExecutionObserver for Trace {
             .collect();
         let mut fingers = [0.0; 2];
         let mut ground = 0.0;
+        if std::env::var("TRACE_TIPS").is_ok() {
+            for (c, f) in s.fingers.iter().enumerate() {
+                let e = f.reference.position - f.tip;
+                let local_tip = s.object.pose.inverse_transform_point(&f.tip);
+                let local_ref = s.desired.inverse_transform_point(&f.reference.position);
+                let lf = s.desired.rotation.inverse() * f.reference.force;
+                println!(
+                    "    finger {c}: ref-tip world ({:6.2},{:6.2},{:6.2}) mm | tip in object ({:6.1},{:6.1},{:6.1}) mm, ref in desired ({:6.1},{:6.1},{:6.1}) mm | f_ref object axes ({:5.2},{:5.2},{:5.2})",
+                    e.x * 1e3,
+                    e.y * 1e3,
+                    e.z * 1e3,
+                    local_tip.x * 1e3,
+                    local_tip.y * 1e3,
+                    local_tip.z * 1e3,
+                    local_ref.x * 1e3,
+                    local_ref.y * 1e3,
+                    local_ref.z * 1e3,
+                    lf.x,
+                    lf.y,
+                    lf.z
+                );
+            }
+        }
+        if std::env::var("TRACE_CONTACTS").is_ok() {
+            for c in s.contacts {
+                let local = s.object.pose.inverse_transform_point(&c.point);
+                println!(
+                    "    {:?} at obj ({:6.3},{:6.3},{:6.3}) N {:5.2}",
+                    c.with,
+                    local.x,
+                    local.y,
+                    local.z,
+                    c.force.norm()
+                );
+            }
+        }
         for c in s.contacts {
             match c.with {
                 ContactBody::Finger(i) => fingers[i] += c.force.norm(),
@@ -51,22 +91,36 @@ impl ExecutionObserver for Trace {
 }
 
 fn main() -> anyhow::Result<()> {
-    let path = std::env::args()
-        .nth(1)
-        .ok_or_else(|| anyhow::anyhow!("usage: cargo run --example trace_execution -- SCENARIO"))?;
-    let scenario = Scenario::load(std::path::Path::new(&path))?;
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (scenario, world) = match args.as_slice() {
+        [path] => {
+            let s = Scenario::load(std::path::Path::new(path))?;
+            (s.clone(), s)
+        }
+        [campaign, index] => {
+            let c = Campaign::load(std::path::Path::new(campaign))?;
+            let v = c.variant(index.parse()?)?;
+            match (v.believed, v.world) {
+                (Loaded::Motion(b), Loaded::Motion(w)) => (*b, *w),
+                _ => anyhow::bail!("{campaign}: variant {index} is goal-only"),
+            }
+        }
+        _ => {
+            anyhow::bail!("usage: cargo run --example trace_execution -- SCENARIO | CAMPAIGN INDEX")
+        }
+    };
     let problem = &scenario.problem;
     let outcome = plan(problem, &Uniform, &problem.settings().mcts);
     let p = outcome
         .plan
-        .ok_or_else(|| anyhow::anyhow!("{path}: the search found no plan to execute"))?;
+        .ok_or_else(|| anyhow::anyhow!("the search found no plan to execute"))?;
     println!("sequence {}", p.contact_sequence().to_text());
-    let scene = Scene::of(&problem.task);
-    let mut sim = Backend::Rapier.build(&scene, &scenario.sim)?;
+    let scene = Scene::of(&world.problem.task);
+    let mut sim = Backend::Rapier.build(&scene, &world.sim)?;
     let inputs = ExecutionInputs {
         plan: &p,
         fingers: &scene.fingers,
-        settings: &scenario.sim,
+        settings: &world.sim,
         beta: problem.settings().score.beta,
     };
     let e = execute(&inputs, sim.as_mut(), &mut Trace { next: -1.0 });

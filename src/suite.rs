@@ -137,8 +137,9 @@ pub struct RunOutput {
 
 /// Plans a scenario with `policy` and proves the plans in simulation: each feasible plan the search
 /// yields is executed on `backend` until one ends within the scenario's acceptance
-/// (`[sim] accept_cm`, `accept_deg`) or `max_plans` have been tried; the best execution is
-/// kept. Without a feasible plan, the search's best plan is executed once. Records the kept
+/// (`[sim] accept_cm`, `accept_deg`), also with the fingers' friction `[sim] robust_mu` lower
+/// and higher, or `max_plans` have been tried; the plan whose worst execution ended closest to
+/// the goal is kept. Without a feasible plan, the search's best plan is executed once. Records the kept
 /// plan and its execution to `record` when given. The planner never sees the simulator: the
 /// loop only asks it for its next feasible plan.
 pub fn run_scenario(
@@ -266,7 +267,9 @@ fn accepted(scenario: &Scenario, e: &Execution) -> bool {
 }
 
 /// Executes the search's feasible plans until one is accepted or `max_plans` were tried;
-/// keeps the one that ended closest to the goal.
+/// keeps the one whose worst execution ended closest to the goal. A plan accepted as
+/// executed is tried again with the fingers' friction `robust_mu` lower and higher, and
+/// accepted only if those end within the acceptance too.
 fn prove_plans(
     search: &mut Search,
     scenario: &Scenario,
@@ -277,6 +280,7 @@ fn prove_plans(
         executed: 0,
         first: None,
     };
+    let mut kept_worst = f64::INFINITY;
     while proof.executed < scenario.sim.max_plans {
         let Some(plan) = search.next_feasible() else {
             break;
@@ -286,12 +290,18 @@ fn prove_plans(
             proof.first = Some((plan.clone(), error_of(&execution)));
         }
         proof.executed += 1;
-        let ok = accepted(scenario, &execution);
-        let better = proof
-            .kept
-            .as_ref()
-            .is_none_or(|k| execution.final_error.distance < k.execution.final_error.distance);
-        if better {
+        let mut ok = accepted(scenario, &execution);
+        let mut worst = execution.final_error.distance;
+        let r = scenario.sim.robust_mu;
+        if ok && r > 0.0 {
+            for factor in [1.0 - r, 1.0 + r] {
+                let e = execute_with_friction(scenario, &plan, backend, factor)?;
+                ok &= accepted(scenario, &e);
+                worst = worst.max(e.final_error.distance);
+            }
+        }
+        if worst < kept_worst {
+            kept_worst = worst;
             proof.kept = Some(Kept { plan, execution });
         }
         if ok {
@@ -299,6 +309,19 @@ fn prove_plans(
         }
     }
     Ok(proof)
+}
+
+/// Executes `plan` with the object's friction against the fingers scaled by `factor` in the
+/// simulation (the ground's is the scenario's).
+fn execute_with_friction(
+    scenario: &Scenario,
+    plan: &ContactPlan,
+    backend: Backend,
+    factor: f64,
+) -> Result<Execution, RunError> {
+    let mut scene = Scene::of(scenario.task());
+    scene.object.mu *= factor;
+    execute_in(&scene, scenario, plan, backend, None)
 }
 
 /// Executes the kept plan once more with a recorder; returns the recording.
@@ -491,8 +514,24 @@ pub fn execute_plan(
     backend: Backend,
     recorder: Option<&mut Recorder>,
 ) -> Result<Execution, RunError> {
-    let scene = Scene::of(scenario.task());
-    let mut sim = backend.build(&scene, &scenario.sim)?;
+    execute_in(
+        &Scene::of(scenario.task()),
+        scenario,
+        plan,
+        backend,
+        recorder,
+    )
+}
+
+/// Executes `plan` open-loop in `scene` with the scenario's simulation settings.
+fn execute_in(
+    scene: &Scene,
+    scenario: &Scenario,
+    plan: &ContactPlan,
+    backend: Backend,
+    recorder: Option<&mut Recorder>,
+) -> Result<Execution, RunError> {
+    let mut sim = backend.build(scene, &scenario.sim)?;
     let mut none = ();
     let observer: &mut dyn crate::sim::execute::ExecutionObserver = match recorder {
         Some(r) => r,

@@ -9,6 +9,7 @@ pub mod problem;
 pub mod reach;
 pub mod score;
 pub mod sequence;
+pub mod squeeze;
 
 use crate::settings::{Invalid, at_least_one, positive, within};
 use crate::world::IkSettings;

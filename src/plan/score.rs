@@ -10,9 +10,10 @@ use crate::plan::plan_file::{
     PlanRegion, PlanResidual, PlanStep, quat, v3,
 };
 use crate::plan::sequence::{ContactSequence, SequenceError};
+use crate::plan::squeeze::{Grip, Joints, squeeze};
 use crate::task::Task;
-use crate::world::GRAVITY;
-use nalgebra::Isometry3;
+use crate::world::{GRAVITY, JointAngles};
+use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -84,7 +85,7 @@ pub fn score_sequence(
     );
     let admm_time_s = started.elapsed().as_secs_f64();
     let solved = has_solution(sol.status, settings.score.require_balance);
-    let applied = applied_wrenches(task, seq, &sol);
+    let mut applied = applied_wrenches(task, seq, &sol);
     let motion = integrated_motion(task, &applied.wrenches, &settings.score);
     let threshold = settings.score.threshold;
     let r = if solved && motion.path_distance <= threshold {
@@ -109,6 +110,9 @@ pub fn score_sequence(
         admm_time_s,
         wall_time_s: started.elapsed().as_secs_f64(),
     };
+    if evaluation.feasible && settings.admm.grip_utilisation < 1.0 {
+        grip(problem, &mut applied.steps);
+    }
     Ok(plan_of(task, seq, applied.steps, evaluation))
 }
 
@@ -194,6 +198,59 @@ fn finger_contacts(
             }
         })
         .collect()
+}
+
+/// The finger forces of a feasible plan's steps with internal forces added where two or more
+/// fingers touch, so that they hold with friction to spare (see [`squeeze`]); the wrench of
+/// every step is unchanged. Each finger's posture comes from IK of its tip at the contact,
+/// warm-started from its previous step.
+fn grip(problem: &Problem, steps: &mut [PlanStep]) {
+    let task = &problem.task;
+    let settings = problem.settings();
+    let ik = settings.ik_settings();
+    let mut postures: Vec<Option<JointAngles>> = vec![None; task.fingers.len()];
+    for (t, step) in steps.iter_mut().enumerate() {
+        let pose = &task.trajectory.steps[t].pose;
+        let mut grips = Vec::new();
+        for (c, f) in step.fingers.iter().enumerate() {
+            let (Some(region), Some(loc)) = (task.region(f.region), f.location_object) else {
+                continue;
+            };
+            let finger = &task.fingers[c];
+            let tip = pose * (Point3::from(loc) + region.normal * finger.tip_radius);
+            let sol = finger.ik(&tip, postures[c].as_ref(), &ik);
+            postures[c] = Some(sol.q);
+            if sol.error > ik.tolerance {
+                continue;
+            }
+            let joints = Joints {
+                jt: finger.jacobian(&sol.q).transpose(),
+                gravity: finger.gravity_torque(&sol.q, &GRAVITY),
+                limits: Vector3::from(finger.effort_limits()),
+            };
+            let grip = Grip {
+                point: pose * Point3::from(loc),
+                inward: -(pose.rotation * region.normal),
+                force: Vector3::from(f.force_world),
+                joints,
+            };
+            grips.push((c, grip));
+        }
+        if grips.len() < 2 {
+            continue;
+        }
+        let mut squeezed: Vec<Grip> = grips.iter().map(|(_, g)| *g).collect();
+        let admm = &settings.admm;
+        squeeze(
+            &mut squeezed,
+            task.object.mu,
+            admm.grip_utilisation,
+            admm.max_force,
+        );
+        for ((c, _), g) in grips.iter().zip(&squeezed) {
+            step.fingers[*c].force_world = v3(&g.force);
+        }
+    }
 }
 
 /// The ground contacts at step `t`, their wrench added to `total`.

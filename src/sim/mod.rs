@@ -175,6 +175,11 @@ pub struct SimSettings {
     pub accept_deg: f64,
     /// Feasible plans tried in simulation before keeping the best one (default 8).
     pub max_plans: usize,
+    /// A plan that ends within the acceptance is executed again with the fingers' friction
+    /// at (1 − f)·μ and (1 + f)·μ, and is accepted only if all three end within it; plans are
+    /// ranked by the worst of their executions (default 0.2: the plan is open loop, and no
+    /// one knows a fingertip's friction to better than ±20 %; 0 executes each plan once).
+    pub robust_mu: f64,
     /// An execution reports the object dropped when it ends more than this below its desired
     /// final height [m] (default 0.02).
     pub drop_m: f64,
@@ -199,6 +204,7 @@ impl Default for SimSettings {
             accept_cm: 2.0,
             accept_deg: 10.0,
             max_plans: 8,
+            robust_mu: 0.2,
             drop_m: 0.02,
             tipped_deg: 30.0,
         }
@@ -232,6 +238,8 @@ impl SimSettings {
         positive("accept_cm", self.accept_cm)?;
         positive("accept_deg", self.accept_deg)?;
         at_least_one("max_plans", self.max_plans)?;
+        let r = self.robust_mu;
+        require("robust_mu", r, (0.0..1.0).contains(&r), "must be in [0, 1)")?;
         positive("drop_m", self.drop_m)?;
         require(
             "tipped_deg",

@@ -272,3 +272,24 @@ fn motions_too_long_to_hold_are_refused_before_they_are_built() {
     let many = "[motion]\n[motion.random]\nprimitive = \"SC\"\ncount = 100000\nseed = 1\n";
     refused("count", many, "motion.random.count");
 }
+
+#[test]
+fn grip_utilisation_outside_its_range() {
+    for value in ["0.0", "1.5", "nan"] {
+        let text = format!(
+            "{}[planner.admm]\ngrip_utilisation = {value}\n",
+            with("", "")
+        );
+        let err = refused("grip", &text, "grip_utilisation");
+        assert!(err.contains("must be in (0, 1]"), "{err}");
+    }
+}
+
+#[test]
+fn robust_mu_outside_its_range() {
+    for value in ["-0.1", "1.0"] {
+        let text = format!("{}[sim]\nrobust_mu = {value}\n", with("", ""));
+        let err = refused("robust", &text, "robust_mu");
+        assert!(err.contains("must be in [0, 1)"), "{err}");
+    }
+}

@@ -103,6 +103,10 @@ pub struct AdmmSettings {
     pub ground_floor_share: f64,
     /// Bound on every component of a finger force [N] (default 10).
     pub max_force: f64,
+    /// After the ADMM, the plan's finger forces get internal forces between touching fingers
+    /// until each uses at most this share of its friction cone, |f_t| ≤ u·μ·f_n, where the
+    /// force bound allows (default 0.5; 1 keeps the ADMM's forces; see `plan::squeeze`).
+    pub grip_utilisation: f64,
     /// Where fingers alone hold the object (no ground contact, two fingers or more), every
     /// finger whose region reaches above the centre of mass touches at least this share of the
     /// way from the centre's height to the region's top (default 0.5; 0 is the paper's
@@ -149,6 +153,7 @@ impl Default for AdmmSettings {
             min_ground_normal: 1.0,
             ground_floor_share: 0.85,
             max_force: 10.0,
+            grip_utilisation: 0.5,
             pinch_height: 0.5,
             solver_tolerance: 1e-8,
             threads: 2,
@@ -191,6 +196,13 @@ impl AdmmSettings {
         let valid = share > 0.0 && share <= 1.0;
         require("ground_floor_share", share, valid, "must be in (0, 1]")?;
         positive("max_force", self.max_force)?;
+        let u = self.grip_utilisation;
+        require(
+            "grip_utilisation",
+            u,
+            u > 0.0 && u <= 1.0,
+            "must be in (0, 1]",
+        )?;
         let h = self.pinch_height;
         require(
             "pinch_height",
