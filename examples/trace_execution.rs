@@ -2,7 +2,8 @@
 //! reference error and contact forces, the first feasible plan of the untrained search, on
 //! Rapier. `cargo run --example trace_execution -- SCENARIO`, or `-- CAMPAIGN INDEX` for a
 //! campaign's variant (planned as believed, executed in its world). `TRACE_TIPS=1` adds each
-//! tip's reference error and where it touches the object, `TRACE_CONTACTS=1` every contact.
+//! tip's reference error and where it touches the object, `TRACE_CONTACTS=1` every contact
+//! on the object with its normal force and friction (and the friction's share of the normal force).
 
 use dexplan::campaign::Campaign;
 use dexplan::plan::mcts::plan;

@@ -13,16 +13,18 @@ declare -a names=(
   "friction margin 0.3, first feasible plan only"
   "friction margin 0.3, ground floor 1 N, first feasible plan only"
   "friction margin 0.3, ground floor 1 N, pinches from above the centre of mass, first feasible plan only"
-  "friction margin 0.3, ground floor 1 N, pinches from above, up to 8 plans tried (the defaults)"
+  "friction margin 0.3, ground floor 1 N, pinches from above, up to 8 plans tried (the defaults before 2026-12-17)"
+  "the defaults: as above, with internal grip forces to half the cone and plans proved at ±20 % finger friction"
   "the defaults with SPEC §6's impedance (P = 100 N/m, D = 5 N·s/m)"
   "the defaults with stiffer impedance (P = 500 N/m, D = 10 N·s/m)"
   "the defaults with the finger cones narrowed by 50 % (ground still 30 %)"
 )
 declare -a snippets=(
-  '[planner.admm]\nfriction_margin = 0.0\nground_friction_margin = 0.0\nmin_ground_normal = 0.0\npinch_height = 0.0\n[sim]\nmax_plans = 1\n'
-  '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 0.0\npinch_height = 0.0\n[sim]\nmax_plans = 1\n'
-  '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 1.0\npinch_height = 0.0\n[sim]\nmax_plans = 1\n'
-  '[sim]\nmax_plans = 1\n'
+  '[planner.admm]\nfriction_margin = 0.0\nground_friction_margin = 0.0\nmin_ground_normal = 0.0\npinch_height = 0.0\ngrip_utilisation = 1.0\n[sim]\nmax_plans = 1\n'
+  '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 0.0\npinch_height = 0.0\ngrip_utilisation = 1.0\n[sim]\nmax_plans = 1\n'
+  '[planner.admm]\nfriction_margin = 0.3\nmin_ground_normal = 1.0\npinch_height = 0.0\ngrip_utilisation = 1.0\n[sim]\nmax_plans = 1\n'
+  '[planner.admm]\ngrip_utilisation = 1.0\n[sim]\nmax_plans = 1\n'
+  '[planner.admm]\ngrip_utilisation = 1.0\n[sim]\nrobust_mu = 0.0\n'
   ''
   '[sim.impedance]\nstiffness = 100.0\ndamping = 5.0\n'
   '[sim.impedance]\nstiffness = 500.0\ndamping = 10.0\n'

@@ -266,10 +266,11 @@ fn accepted(scenario: &Scenario, e: &Execution) -> bool {
     e.error_cm <= scenario.sim.accept_cm && e.error_deg <= scenario.sim.accept_deg
 }
 
-/// Executes the search's feasible plans until one is accepted or `max_plans` were tried;
-/// keeps the one whose worst execution ended closest to the goal. A plan accepted as
-/// executed is tried again with the fingers' friction `robust_mu` lower and higher, and
-/// accepted only if those end within the acceptance too.
+/// Executes the search's feasible plans until one is accepted or `max_plans` were tried. A
+/// plan accepted as executed is tried again with the fingers' friction `robust_mu` lower and
+/// higher, and accepted only if those end within the acceptance too. Keeps, of the plans
+/// accepted as executed, the one whose worst execution ended closest to the goal, and when
+/// there is none the one that ended closest.
 fn prove_plans(
     search: &mut Search,
     scenario: &Scenario,
@@ -280,7 +281,9 @@ fn prove_plans(
         executed: 0,
         first: None,
     };
-    let mut kept_worst = f64::INFINITY;
+    // The kept plan's rank: whether its execution in the planner's world failed the
+    // acceptance, then its worst distance.
+    let mut kept_rank = (true, f64::INFINITY);
     while proof.executed < scenario.sim.max_plans {
         let Some(plan) = search.next_feasible() else {
             break;
@@ -290,7 +293,8 @@ fn prove_plans(
             proof.first = Some((plan.clone(), error_of(&execution)));
         }
         proof.executed += 1;
-        let mut ok = accepted(scenario, &execution);
+        let nominal = accepted(scenario, &execution);
+        let mut ok = nominal;
         let mut worst = execution.final_error.distance;
         let r = scenario.sim.robust_mu;
         if ok && r > 0.0 {
@@ -300,8 +304,9 @@ fn prove_plans(
                 worst = worst.max(e.final_error.distance);
             }
         }
-        if worst < kept_worst {
-            kept_worst = worst;
+        let rank = (!nominal, worst);
+        if proof.kept.is_none() || rank < kept_rank {
+            kept_rank = rank;
             proof.kept = Some(Kept { plan, execution });
         }
         if ok {

@@ -121,6 +121,9 @@ pub struct SimContact {
     pub point: Point3<f64>,
     /// Normal force on the object, world frame [N] (friction not included).
     pub force: Vector3<f64>,
+    /// Size of the friction force at the point [N]: over μ times the normal force's size, the
+    /// share of the friction cone the contact uses (at μ it slides).
+    pub friction: f64,
 }
 
 /// A physics engine that can run the scene: one object, the ground, N_c fingers.

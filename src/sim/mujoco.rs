@@ -182,7 +182,7 @@ impl Simulator for MujocoSim {
                 continue;
             };
             // Contact frame rows: normal (from geom 1 to geom 2), then tangents; the force is
-            // what geom 1 exerts on geom 2 along the normal.
+            // what geom 1 exerts on geom 2 along the normal, then along the tangents.
             let f = self.data.contact_force(i);
             let frame = Matrix3::from_row_slice(&con.frame);
             let normal = Vector3::new(frame[(0, 0)], frame[(0, 1)], frame[(0, 2)]);
@@ -191,6 +191,7 @@ impl Simulator for MujocoSim {
                 with,
                 point: Point3::new(con.pos[0], con.pos[1], con.pos[2]),
                 force: normal * (f[0] * sign),
+                friction: f[1].hypot(f[2]),
             });
         }
         out

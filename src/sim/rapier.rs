@@ -483,10 +483,12 @@ impl Simulator for RapierSim {
                         continue;
                     }
                     let world = c1.position() * p.local_p1;
+                    let t = p.data.tangent_impulse;
                     out.push(SimContact {
                         with,
                         point: Point3::from(v64(world)),
                         force: n * (sign * p.data.impulse as f64 / dt),
+                        friction: (t[0] as f64).hypot(t[1] as f64) / dt,
                     });
                 }
             }
@@ -518,6 +520,18 @@ mod tests {
             sim.step();
         }
         let measured = (omega - sim.object().angular_velocity.z) / (steps as f64 * sim.dt());
+        // Every loaded base corner slides: its friction is μₑ times its normal force.
+        let ground: Vec<SimContact> = sim
+            .contacts()
+            .into_iter()
+            .filter(|c| c.with == ContactBody::Ground)
+            .collect();
+        // (A corner may carry no load at a step of the spin: three or four report one.)
+        assert!(ground.len() >= 3, "{} ground contacts", ground.len());
+        for c in &ground {
+            let share = c.friction / c.force.norm();
+            assert!((share / scene.ground.mu - 1.0).abs() < 1e-3, "{share}");
+        }
         let h = scene.object.half_extents();
         let r = (h.x * h.x + h.y * h.y).sqrt();
         let expected = scene.ground.mu * scene.object.mass * GRAVITY.z.abs() * r
