@@ -138,8 +138,8 @@ pub struct RunOutput {
 /// Plans a scenario with `policy` and proves the plans in simulation: each feasible plan the search
 /// yields is executed on `backend` until one ends within the scenario's acceptance
 /// (`[sim] accept_cm`, `accept_deg`), also with the fingers' friction `[sim] robust_mu` lower
-/// and higher, or `max_plans` have been tried; the plan whose worst execution ended closest to
-/// the goal is kept. Without a feasible plan, the search's best plan is executed once. Records the kept
+/// and higher, or `max_plans` have been tried; of the plans accepted as executed, the one
+/// whose worst execution ended closest to the goal is kept (with none, the closest one). Without a feasible plan, the search's best plan is executed once. Records the kept
 /// plan and its execution to `record` when given. The planner never sees the simulator: the
 /// loop only asks it for its next feasible plan.
 pub fn run_scenario(

@@ -179,8 +179,8 @@ pub struct SimSettings {
     /// Feasible plans tried in simulation before keeping the best one (default 8).
     pub max_plans: usize,
     /// A plan that ends within the acceptance is executed again with the fingers' friction
-    /// at (1 − f)·μ and (1 + f)·μ, and is accepted only if all three end within it; plans are
-    /// ranked by the worst of their executions (default 0.2: the plan is open loop, and no
+    /// at (1 − f)·μ and (1 + f)·μ, and is accepted only if all three end within it; of the plans
+    /// accepted as executed, the one with the best worst execution is kept (default 0.2: the plan is open loop, and no
     /// one knows a fingertip's friction to better than ±20 %; 0 executes each plan once).
     pub robust_mu: f64,
     /// An execution reports the object dropped when it ends more than this below its desired
