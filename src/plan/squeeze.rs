@@ -19,6 +19,11 @@ use nalgebra::{Matrix3, Point3, Vector3};
 /// least a third; 80 reach below 1e-12 N of a 10 N bound).
 const SEARCH_ITERATIONS: usize = 80;
 
+/// A finger force at most this large [N] is no force: it needs no friction (a finger at
+/// its cone's apex would otherwise count as infinitely used, and a squeeze that makes it
+/// push along a chord outside its cone would look like an improvement).
+const IDLE_FORCE: f64 = 1e-9;
+
 /// Share of a joint's effort limit that a squeeze may raise its torque to: the rest is the
 /// impedance controller's, for its corrections.
 pub const JOINT_TORQUE_SHARE: f64 = 0.5;
@@ -48,9 +53,12 @@ pub struct Joints {
 }
 
 impl Grip {
-    /// |f_t| / (μ f_n): the share of the friction cone the force uses (infinite when it does
-    /// not press).
+    /// |f_t| / (μ f_n): the share of the friction cone the force uses (none for a finger
+    /// that pushes nothing, infinite for one that pulls).
     pub fn utilisation(&self, mu: f64) -> f64 {
+        if self.force.norm() <= IDLE_FORCE {
+            return 0.0;
+        }
         let fn_ = self.force.dot(&self.inward);
         let ft = (self.force - self.inward * fn_).norm();
         if fn_ <= 0.0 {
@@ -216,6 +224,21 @@ mod tests {
         let d = Vector3::new(0.1, -0.02, 0.0).normalize();
         let expected = (1.5 - 0.8) / (0.4 * d.x + d.y);
         assert!((s - expected).abs() < 1e-6, "{s} vs {expected}");
+    }
+
+    #[test]
+    fn a_finger_that_pushes_nothing_is_not_squeezed_out_of_its_cone() {
+        // Finger 0 idle on its face; finger 1 at utilisation 0.9; the chord leans 56° off
+        // finger 0's normal (tan = 1.5, utilisation 1.875 at μ = 0.8 for any squeeze), so no
+        // squeeze lowers the larger utilisation below 0.9.
+        let mut g = turning_pair();
+        g[0].force = Vector3::zeros();
+        g[1].point = Point3::new(0.05, 0.15, 0.0);
+        g[1].force = Vector3::new(-2.0, 1.44, 0.0);
+        assert_eq!(g[0].utilisation(0.8), 0.0);
+        squeeze(&mut g, 0.8, 0.5, 10.0);
+        assert!(g[0].force.norm() <= 1e-9, "{}", g[0].force);
+        assert!((g[1].utilisation(0.8) - 0.9).abs() < 1e-12);
     }
 
     #[test]

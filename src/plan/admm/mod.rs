@@ -19,6 +19,7 @@
 //! sequence of the problem and is kept in a [`Memory`] ([`ModeVerdicts`]).
 
 mod csc;
+mod dual;
 mod forces;
 mod layout;
 mod relaxation;
@@ -113,6 +114,12 @@ pub struct AdmmSettings {
     /// problem): two point contacts cannot resist a turn about the line through them, and a
     /// line above the centre of mass makes gravity turn the object back (see `xstep`).
     pub pinch_height: f64,
+    /// Solve each z-update step through its dual first (default true; see `dual`: a
+    /// semismooth Newton method on the 6 multipliers of its force and torque rows, 4–6 times
+    /// faster than clarabel on the steps of balanced modes), clarabel where that declines
+    /// (another shape, a force bound that binds, no convergence in 20 iterations); false
+    /// solves every step with clarabel.
+    pub dual_steps: bool,
     /// Gap and feasibility tolerance of every clarabel solve (default 1e-8, clarabel's own;
     /// tighter costs time for no change in D).
     pub solver_tolerance: f64,
@@ -155,6 +162,7 @@ impl Default for AdmmSettings {
             max_force: 10.0,
             grip_utilisation: 0.5,
             pinch_height: 0.5,
+            dual_steps: true,
             solver_tolerance: 1e-8,
             threads: 2,
             ground_force_weight: 1e-4,

@@ -13,9 +13,9 @@
 //! solved once, and the first iteration's steps are kept between the sequences of a problem
 //! ([`StepSolutions`]).
 
-use super::AdmmSettings;
 use super::csc::{Rows, Triplets};
 use super::layout::{FingerSlot, Layout, StepSlots};
+use super::{AdmmSettings, dual};
 use crate::pool;
 use crate::task::Task;
 use clarabel::algebra::CscMatrix;
@@ -515,10 +515,7 @@ pub(crate) fn solve(
         }
         let mut qp = Qp::default();
         qp.add_step(&inputs, DistinctStep { offset: 0, ..d });
-        let z = solve_conic(
-            qp.into_conic(width(layout, d.step)),
-            settings.solver_tolerance,
-        )?;
+        let z = solve_step_conic(qp.into_conic(width(layout, d.step)), settings)?;
         if first {
             kept.keep(key, &z);
         }
@@ -582,6 +579,20 @@ pub(crate) struct Conic {
     pub b: Vec<f64>,
     /// Cones of the rows of A, in order.
     pub cones: Vec<SupportedConeT<f64>>,
+}
+
+/// Solves a z-update step: by its dual ([`dual`]) where the settings ask for it and it
+/// answers, else by clarabel.
+fn solve_step_conic(c: Conic, settings: &AdmmSettings) -> Result<Vec<f64>, SubproblemFailure> {
+    let tolerance = settings.solver_tolerance;
+    match settings
+        .dual_steps
+        .then(|| dual::solve(&c, tolerance))
+        .flatten()
+    {
+        Some(z) => Ok(z),
+        None => solve_conic(c, tolerance),
+    }
 }
 
 /// Runs clarabel with gap and feasibility tolerance `tolerance` and maps its status.
