@@ -4,8 +4,9 @@
 # Table III searches (the five primitives, both constraint settings, seeds 0..9) and, with
 # --table1 N, in Table I's searches (learned and untrained, the first N test tasks of 2, 4, 6
 # and 8 SC segments, budget 50); then evaluates every sequence with both binaries, one after
-# the other, so the times are measured side by side. Writes reports/admm-speed.md (medians,
-# ratios, every verdict that changed) and reports/admm-speed.jsonl (one line per sequence).
+# the other, so the times are measured side by side. Writes reports/admm-speed-REV.md
+# (medians, ratios, every verdict that changed) and reports/admm-speed-REV.jsonl (one line
+# per sequence).
 # Usage: bash scripts/admm-speed.sh REV [--table1 N]   (OLD_BINARY=path: REV's binary, built before)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -135,7 +136,7 @@ for scen, seqs in searches.items():
         row = rows[(scen, text)]
         replayed.append((row, old[i] if old else row["old"], new[i]))
 
-with open("reports/admm-speed.jsonl", "w") as f:
+with open(f"reports/admm-speed-{rev}.jsonl", "w") as f:
     for r in rows.values():
         f.write(json.dumps(r) + "\n")
 
@@ -196,6 +197,6 @@ if changed:
 dr = max((abs(r["old"]["reward"] - r["new"]["reward"]) for r in rows.values()), default=0.0)
 dr = max([dr] + [abs(a["reward"] - b["reward"]) for r, a, b in replayed])
 md += ["", f"Largest change of a reward: {dr:.2e}.", ""]
-open("reports/admm-speed.md", "w").write("\n".join(md))
+open(f"reports/admm-speed-{rev}.md", "w").write("\n".join(md))
 print("\n".join(md))
 PY
