@@ -6,12 +6,15 @@
 //! above its normal floor, a sliding ground force's magnitude above its floor, a free torque
 //! variable. For a multiplier y of the equality rows the Lagrangian separates, and each
 //! group's minimiser is a projection, x_g(y) = Π_g((E_gᵀy − q_g)/p_g), in closed form. The
-//! dual is then a smooth concave function of the 6 numbers y whose gradient, e − E x(y), is
-//! piecewise smooth; Newton's method on it with the projections' Jacobians (a semismooth
-//! Newton method) and a backtracking line search converges in a handful of 6 × 6 solves,
-//! where clarabel's interior point takes 12–14 iterations on a 60-row system. At the answer
-//! the primal residual is below a thousandth of the solver tolerance and x is the exact
-//! minimiser of the Lagrangian, so it is optimal.
+//! dual is then a differentiable concave function of the 6 numbers y whose gradient,
+//! e − E x(y), is piecewise smooth; Newton's method on it with the projections' Jacobians (a
+//! semismooth Newton method), a Levenberg–Marquardt term where the pieces switch and an exact
+//! line search solves a balanced step (one whose torque the forces can apply, as in feasible
+//! sequences) in 1–5 iterations of 6 × 6 solves, where clarabel's interior point takes 12–14
+//! iterations on a 60-row system. At the answer the primal residual is below a thousandth of
+//! the solver tolerance and x is the exact minimiser of the Lagrangian, so it is optimal.
+//! Steps whose torque cannot be balanced need multipliers of 10⁶ and more, and mostly run out
+//! of iterations.
 //!
 //! The finger forces' per-component bounds are not projected on: the problem is solved
 //! without them, and the answer is taken only if it meets them (then it is the bounded
