@@ -7,8 +7,9 @@
 //!            f = f_n (ẑ − μₑ ŝ), f_n ≥ f_min      (sliding ground contacts)
 //!            |f_c,i| ≤ F_max                       (per-component finger force bound)
 //! where B_t z = Σ r_c × f_c + Σ r_e × f_e is the torque for the fixed levers r. Every step is
-//! independent given x and u, so each distinct step is a small problem of its own for clarabel
-//! (its answer depends on its inputs alone, not on the other steps, the threads or what was
+//! independent given x and u, so each distinct step is a small problem of its own, solved
+//! through its dual ([`dual`], where `dual_steps` is on and it answers) or by clarabel (its
+//! answer depends on its inputs alone, not on the other steps, the threads or what was
 //! solved before), split over threads (`AdmmSettings::threads`); steps with equal inputs are
 //! solved once, and the first iteration's steps are kept between the sequences of a problem
 //! ([`StepSolutions`]).
