@@ -10,7 +10,8 @@
 //! e − E x(y), is piecewise smooth; Newton's method on it with the projections' Jacobians (a
 //! semismooth Newton method), a Levenberg–Marquardt term where the pieces switch and an exact
 //! line search solves a balanced step (one whose torque the forces can apply, as in feasible
-//! sequences) in 1–5 iterations of 6 × 6 solves, where clarabel's interior point takes 12–14
+//! sequences) in a few iterations of 6 × 6 solves (1–5 on the slide, lift, turn and pivot, 9–11
+//! on sliding with curvature), where clarabel's interior point takes 12–14
 //! iterations on a 60-row system. At the answer the primal residual is below a thousandth of
 //! the solver tolerance and x is the exact minimiser of the Lagrangian, so it is optimal.
 //! Steps whose torque cannot be balanced need multipliers of 10⁶ and more, and mostly run out
@@ -25,7 +26,7 @@
 use super::zstep::Conic;
 use clarabel::solver::SupportedConeT;
 
-/// Newton iterations at most; the z-update's balanced steps need 1–5.
+/// Newton iterations at most; the primitives' answered steps needed 1–11.
 const MAX_ITERATIONS: usize = 20;
 
 /// Evaluations of the dual at most (line searches included) before clarabel takes over.
@@ -533,8 +534,8 @@ mod tests {
     //! The solver against clarabel on problems of the z-update's shape, and its projection
     //! against its definition.
     use super::*;
-    use crate::plan::admm::csc::Triplets;
-    use crate::plan::admm::zstep::solve_conic;
+    use crate::plan::admm::csc::{Rows, Triplets};
+    use crate::plan::admm::zstep::{Qp, solve_conic};
     use rand::{Rng, SeedableRng};
 
     #[test]
@@ -675,35 +676,14 @@ mod tests {
         soc.push(r + 1, ground, -1.0);
         soc.push(r + 2, ground + 1, -1.0);
         bs.extend([0.0; 3]);
-        let (m0, m1, m2) = (bz.len(), bn.len(), bs.len());
-        let mut a = zero;
-        a.append(nonneg, m0);
-        a.append(soc, m0 + m1);
-        let mut b = bz;
-        b.extend(bn);
-        b.extend(bs);
-        let mut cones = vec![
-            SupportedConeT::ZeroConeT(m0),
-            SupportedConeT::NonnegativeConeT(m1),
-        ];
-        cones.extend((0..=k).map(|_| SupportedConeT::SecondOrderConeT(3)));
-        Conic {
-            p: p.into_csc(n, n),
-            q: vec![0.0; n],
-            a: a.into_csc(m0 + m1 + m2, n),
-            b,
-            cones,
+        let rows = |a, b| Rows { a, b };
+        Qp {
+            p,
+            zero: rows(zero, bz),
+            nonneg: rows(nonneg, bn),
+            soc: rows(soc, bs),
         }
-    }
-
-    fn copy(c: &Conic) -> Conic {
-        Conic {
-            p: c.p.clone(),
-            q: c.q.clone(),
-            a: c.a.clone(),
-            b: c.b.clone(),
-            cones: c.cones.clone(),
-        }
+        .into_conic(n)
     }
 
     /// ½xᵀPx + qᵀx, from the CSC data.
@@ -761,7 +741,7 @@ mod tests {
             let k = rng.gen_range(1..5);
             let rho = 10f64.powi(rng.gen_range(5..10));
             let c = random_problem(&mut rng, k, rho, bound, balanced);
-            let reference = solve_conic(copy(&c), 1e-10);
+            let reference = solve_conic(c.clone(), 1e-10);
             let entry = counts.entry((balanced, bound as u32)).or_insert((0, 0));
             match (reference, solve(&c, 1e-8)) {
                 (Ok(x), Some(y)) => {

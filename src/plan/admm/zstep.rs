@@ -569,6 +569,7 @@ pub(crate) fn forces_exist(
 }
 
 /// A conic problem min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ K, in clarabel's terms.
+#[derive(Clone)]
 pub(crate) struct Conic {
     /// Upper triangle of P.
     pub p: CscMatrix<f64>,
