@@ -7,9 +7,12 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Writes `contents` to `path` atomically (see the module doc). On failure the target is as it
-/// was and the temporary file is removed.
+/// Writes `contents` to `path` atomically (see the module doc), creating its folder if
+/// missing. On failure the target is as it was and the temporary file is removed.
 pub fn write(path: &Path, contents: impl AsRef<[u8]>) -> std::io::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
     let temp = temp_beside(path);
     match write_synced(&temp, contents.as_ref()) {
         Ok(()) => publish(&temp, path),
@@ -81,6 +84,16 @@ mod tests {
         write(&path, "new").unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
         assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_write_into_a_missing_folder_creates_it() {
+        // `table1 --out new/dir/report.md` lost a finished table to this.
+        let d = dir("folder");
+        let path = d.join("new").join("dir").join("report.md");
+        write(&path, "table").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "table");
         std::fs::remove_dir_all(&d).unwrap();
     }
 

@@ -9,7 +9,7 @@ use dexplan::commands::planning::{EvaluateManyOptions, evaluate_many};
 use dexplan::commands::simulation::load_plan;
 use dexplan::inspect::InspectReport;
 use dexplan::learn::net::NetConfig;
-use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
+use dexplan::learn::tasks::{BASE_SCENARIO, SC_ONLY, composite_task};
 use dexplan::learn::{CollectSettings, Dataset, TrainSettings, collect, load_guide, train};
 use dexplan::plan::Problem;
 use dexplan::plan::mcts::{MctsSettings, Search};
@@ -226,7 +226,8 @@ impl Fuzzer {
                  mu_ground_factor = [0.8, 1.2]\ncontact_hz = [50, 200]\n"
             ),
         ));
-        let composite = composite_task(&repo(BASE_SCENARIO), 1, 0).expect("a composite task");
+        let composite =
+            composite_task(&repo(BASE_SCENARIO), SC_ONLY, 1, 0).expect("a composite task");
         Self {
             dir: dir.to_path_buf(),
             corpus: corpus(&seeds),
@@ -424,6 +425,8 @@ fn learning_seeds(dir: &Path) -> (String, String) {
         scenario: repo(BASE_SCENARIO),
         tasks: 3,
         segments: 1,
+        max_segments: 0,
+        primitives: Vec::new(),
         budget: 4,
         seed: 5,
         temperature: 0.1,

@@ -3,6 +3,7 @@
 use super::progress_bar;
 use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train};
 use dexplan::learn::{self, CollectSettings, TrainSettings};
+use dexplan::motion::Primitive;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -18,9 +19,16 @@ pub struct CollectArgs {
     /// Evaluations per search.
     #[arg(long, default_value_t = CollectSettings::default().budget)]
     budget: usize,
-    /// SC segments per task (T = 48 per segment).
+    /// Segments per task (T = 48 per segment); the fewest, with --max-segments.
     #[arg(long, default_value_t = CollectSettings::default().segments)]
     segments: usize,
+    /// A curriculum of lengths: task i has SEGMENTS + i mod (MAX_SEGMENTS − SEGMENTS + 1)
+    /// segments (0: every task SEGMENTS).
+    #[arg(long, default_value_t = 0)]
+    max_segments: usize,
+    /// Primitives each segment is drawn from, comma-separated, e.g. S,SC,R,L,P (default: SC).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    primitives: Vec<Primitive>,
     /// First motion seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -48,6 +56,8 @@ impl CollectArgs {
                 scenario: self.scenario,
                 tasks: self.tasks,
                 segments: self.segments,
+                max_segments: self.max_segments,
+                primitives: self.primitives,
                 budget: self.budget,
                 seed: self.seed,
                 temperature: self.temperature,

@@ -46,7 +46,7 @@ enum Command {
     /// by side with the measurements.
     Table3(tables::Table3Args),
     /// Collects self-play data: the search in training mode (softmax(U/τ) selection, run to the
-    /// budget) on random SC composites, every expanded node a sample (JSON lines; resumed when
+    /// budget) on random composites (SC, or a mix of primitives), every expanded node a sample (JSON lines; resumed when
     /// the file exists with the same settings).
     Collect(learning::CollectArgs),
     /// Trains the value classifier and the policy-value network on a dataset and writes the
@@ -59,8 +59,9 @@ enum Command {
     Campaign(campaign::CampaignArgs),
     /// Joins the output folders of a campaign's shards into one lines file and one report.
     Merge(campaign::MergeArgs),
-    /// Runs paper Table I: random SC composites of several lengths planned by the untrained and
-    /// the learned search; writes the report with the paper's numbers beside.
+    /// Runs paper Table I: random SC composites (or mixed ones, --primitives) of several
+    /// lengths planned by the untrained and the learned search; writes the report with the
+    /// paper's numbers beside.
     Table1(tables::Table1Args),
 }
 

@@ -3,6 +3,7 @@
 use super::command_line;
 use dexplan::commands::tables::{Table1Command, Table3Command, table1_command, table3_command};
 use dexplan::experiment::table1::Table1Settings;
+use dexplan::motion::Primitive;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -46,6 +47,10 @@ pub struct Table1Args {
     /// Tasks per length.
     #[arg(long, default_value_t = 20)]
     tasks: usize,
+    /// Primitives each segment is drawn from, comma-separated (default SC, the paper's table;
+    /// e.g. S,SC,R,L,P for mixed composites).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "SC")]
+    primitives: Vec<Primitive>,
     /// Evaluation budget.
     #[arg(long, default_value_t = 50)]
     budget: usize,
@@ -63,6 +68,7 @@ impl Table1Args {
             model: self.model,
             settings: Table1Settings {
                 segments: self.segments,
+                primitives: self.primitives,
                 tasks: self.tasks,
                 budget: self.budget,
                 workers: self.workers,

@@ -156,7 +156,7 @@ pub fn table1_command(
     each: &mut dyn FnMut(&Table1Event),
 ) -> Result<ReportFiles, CommandError> {
     let started = Instant::now();
-    let probe = composite_task(&c.settings.scenario, 1, 0)?;
+    let probe = composite_task(&c.settings.scenario, &c.settings.primitives, 1, 0)?;
     let learned = load_guide(&c.model, &[&probe])?;
     let guides = [
         NamedGuide {

@@ -1,9 +1,11 @@
 //! Paper Table I's runs: random SC composites of several lengths (none in the training data),
-//! each planned by every guide (the untrained and the learned search).
+//! each planned by every guide (the untrained and the learned search); the same for mixed
+//! composites of several primitives.
 
 use super::{Constraints, Run};
 use crate::learn::LearnError;
-use crate::learn::tasks::{TEST_SEED_BASE, composite_task};
+use crate::learn::tasks::{SC_ONLY, TEST_SEED_BASE, composite_task};
+use crate::motion::Primitive;
 use crate::plan::Problem;
 use crate::plan::mcts::{MctsSettings, plan};
 use crate::plan::modes::ModeRules;
@@ -20,6 +22,8 @@ pub struct Table1Settings {
     pub scenario: PathBuf,
     /// Segments per task, one row pair each (T = 48 · segments).
     pub segments: Vec<usize>,
+    /// The primitives each segment is drawn from (the paper's table: SC only).
+    pub primitives: Vec<Primitive>,
     /// Tasks per length (the paper: 20).
     pub tasks: usize,
     /// Evaluation budget (the paper: 50).
@@ -33,6 +37,7 @@ impl Default for Table1Settings {
         Self {
             scenario: PathBuf::from(crate::learn::tasks::BASE_SCENARIO),
             segments: vec![1, 2, 3, 4, 6, 8],
+            primitives: SC_ONLY.to_vec(),
             tasks: 20,
             budget: 50,
             workers: 2,
@@ -138,7 +143,7 @@ fn candidate(
     k: usize,
 ) -> Result<Candidate, LearnError> {
     let seed = test_seed(segments, k);
-    let problem = composite_task(&settings.scenario, segments, seed)?;
+    let problem = composite_task(&settings.scenario, &settings.primitives, segments, seed)?;
     let t0 = Instant::now();
     let complete = ModeRules::new(&problem.task, problem.reachability()).has_complete_sequence();
     let ik_s = t0.elapsed().as_secs_f64();

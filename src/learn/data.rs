@@ -396,7 +396,12 @@ pub fn collect_task(
     guide: &dyn PolicyValue,
 ) -> Result<TaskRecord, LearnError> {
     let seed = settings.seed.wrapping_add(index as u64);
-    let problem = composite_task(&settings.scenario, settings.segments, seed)?;
+    let problem = composite_task(
+        &settings.scenario,
+        settings.mix(),
+        settings.segments_of(index),
+        seed,
+    )?;
     let task = &problem.task;
     let space = ActionSpace::new(task.fingers.len(), task.regions.len());
     let mcts = MctsSettings {
@@ -516,7 +521,12 @@ fn collection_guide(settings: &CollectSettings) -> Result<Option<Learned>, Learn
     let Some(path) = &settings.model else {
         return Ok(None);
     };
-    let probe = composite_task(&settings.scenario, settings.segments, settings.seed)?;
+    let probe = composite_task(
+        &settings.scenario,
+        settings.mix(),
+        settings.segments,
+        settings.seed,
+    )?;
     load_guide(path, &[&probe]).map(Some)
 }
 

@@ -4,7 +4,8 @@
 //! Data collection, training and model files all read these, so they sit below all three.
 
 use super::net::NetConfig;
-use super::tasks::{COLLECT_SCENARIO, TEST_SEED_BASE};
+use super::tasks::{COLLECT_SCENARIO, SC_ONLY, TEST_SEED_BASE};
+use crate::motion::Primitive;
 use crate::settings::{Invalid, at_least_one, non_negative, positive, require};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -17,8 +18,16 @@ pub struct CollectSettings {
     pub scenario: PathBuf,
     /// Number of tasks; task i uses the motion seed `seed + i` (wrapping past 2⁶⁴ − 1).
     pub tasks: usize,
-    /// SC segments per task (2 gives the paper's T = 96).
+    /// Segments per task (2 gives the paper's T = 96); the fewest, with `max_segments`.
     pub segments: usize,
+    /// A curriculum of lengths: task i has `segments + i mod (max_segments − segments + 1)`
+    /// segments. 0 (the default): every task has `segments`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub max_segments: usize,
+    /// The primitives segments are drawn from (SPEC §1 ranges, uniformly per segment); empty
+    /// (the default): SC only, the paper's composites.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub primitives: Vec<Primitive>,
     /// Evaluations per search (SPEC: 200).
     pub budget: usize,
     /// First motion seed; also the search seed of task i is `seed + i`.
@@ -36,6 +45,8 @@ impl Default for CollectSettings {
             scenario: PathBuf::from(COLLECT_SCENARIO),
             tasks: 300,
             segments: 2,
+            max_segments: 0,
+            primitives: Vec::new(),
             budget: 200,
             seed: 0,
             temperature: 0.1,
@@ -44,11 +55,39 @@ impl Default for CollectSettings {
     }
 }
 
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
 impl CollectSettings {
+    /// The primitives of the tasks' composites.
+    pub fn mix(&self) -> &[Primitive] {
+        if self.primitives.is_empty() {
+            SC_ONLY
+        } else {
+            &self.primitives
+        }
+    }
+
+    /// Segments of task `index`.
+    pub fn segments_of(&self, index: usize) -> usize {
+        let spread = self.max_segments.saturating_sub(self.segments);
+        self.segments + index % (spread + 1)
+    }
+
     /// Checks every value; on failure the field and why.
     pub fn validate(&self) -> Result<(), Invalid> {
         at_least_one("tasks", self.tasks)?;
         at_least_one("segments", self.segments)?;
+        if self.max_segments != 0 && self.max_segments < self.segments {
+            return Err(Invalid::new(
+                "max_segments",
+                format!(
+                    "{} is fewer than segments = {} (0: every task has `segments`)",
+                    self.max_segments, self.segments
+                ),
+            ));
+        }
         at_least_one("budget", self.budget)?;
         positive("temperature", self.temperature)?;
         if self.seed.saturating_add(self.tasks as u64) > TEST_SEED_BASE {

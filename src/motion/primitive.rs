@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize};
 use crate::world::BoxObject;
 
 /// A primitive object motion (paper IV-A).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[value(rename_all = "verbatim")]
 pub enum Primitive {
     /// Sliding on the ground.
     S,

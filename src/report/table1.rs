@@ -5,7 +5,8 @@ use super::paper::{PaperTables, Table1Row};
 use super::table3::pair;
 use crate::experiment::table1::{Table1Run, Table1Settings, TestTasks};
 use crate::experiment::{Run, Summary};
-use crate::learn::tasks::TEST_SEED_BASE;
+use crate::learn::tasks::{SC_ONLY, TEST_SEED_BASE};
+use crate::motion::Primitive;
 use std::fmt::Write;
 
 /// The Markdown report: one row per length and guide, the paper's row beside it.
@@ -17,11 +18,21 @@ pub fn markdown(
     command: &str,
 ) -> String {
     let paper = PaperTables::load();
+    // The paper's Table I is of SC composites only; a mixed table has nothing beside it.
+    let sc_only = settings.primitives == SC_ONLY;
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# Table I reproduced: learned vs untrained search on random SC composites\n"
-    );
+    let _ = if sc_only {
+        writeln!(
+            s,
+            "# Table I reproduced: learned vs untrained search on random SC composites\n"
+        )
+    } else {
+        writeln!(
+            s,
+            "# Table I's runs on mixed composites: learned vs untrained search, segments drawn from {}\n",
+            mix_name(&settings.primitives)
+        )
+    };
     let _ = writeln!(s, "{}", method(settings));
     let _ = writeln!(s, "Machine: {}  ", super::machine_line());
     let _ = writeln!(s, "Regenerate: `{command}`\n");
@@ -70,7 +81,10 @@ pub fn markdown(
             ik,
             skipped,
         };
-        let p = paper.table1.iter().find(|p| p.t == t && p.model == kind);
+        let p = paper
+            .table1
+            .iter()
+            .find(|p| sc_only && p.t == t && p.model == kind);
         let _ = writeln!(s, "{}", row(&cells, &Summary::of(&plain), p));
     }
     s
@@ -78,8 +92,17 @@ pub fn markdown(
 
 /// The paragraph that says how the table was made.
 fn method(settings: &Table1Settings) -> String {
+    let what = if settings.primitives == SC_ONLY {
+        "SC composite".to_string()
+    } else {
+        format!(
+            "mixed composite (each segment's primitive drawn uniformly from {}, drawn again where \
+             it would put the object through the ground)",
+            mix_name(&settings.primitives)
+        )
+    };
     format!(
-        "{} random SC composite tasks per length (motion seeds {} + 1000·segments + i, never a \
+        "{} random {what} tasks per length (motion seeds {} + 1000·segments + i, never a \
          training seed; a seed whose task has no complete legal sequence, because the \
          composite wanders where the fingers reach no region for some mode, is passed over and \
          counted in the last column), each planned once by the untrained search (uniform prior, value 0) and \
@@ -93,6 +116,14 @@ fn method(settings: &Table1Settings) -> String {
          machine); it has no T = 288 or 384.\n",
         settings.tasks, TEST_SEED_BASE, settings.budget, settings.workers
     )
+}
+
+/// "S, SC, R" of a list of primitives.
+fn mix_name(mix: &[Primitive]) -> String {
+    mix.iter()
+        .map(|p| format!("{p:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The cells of a row that are not aggregates of the runs.

@@ -9,7 +9,7 @@ use crate::task::{Task, TaskParts};
 use crate::world::urdf::{BUILTIN_FINGER_NAME, UrdfModel};
 use crate::world::{BoxObject, Face, Finger, Ground, Region, solid_box_inertia};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -211,12 +211,19 @@ pub struct SegmentSpec {
     pub rotation_deg: Option<[f64; 3]>,
 }
 
-/// `[motion.random]`: `count` segments of one primitive with goals drawn from SPEC §1 ranges.
+/// `[motion.random]`: `count` segments with goals drawn from SPEC §1 ranges, all of one
+/// `primitive` or each of a primitive drawn from `primitives`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomMotionSpec {
-    /// Which primitive every segment is.
-    pub primitive: Primitive,
+    /// Which primitive every segment is (give this or `primitives`).
+    #[serde(default)]
+    pub primitive: Option<Primitive>,
+    /// A mixed composite: each segment's primitive drawn uniformly from these (give this or
+    /// `primitive`). A draw whose motion would put the object through the ground (a pivot past
+    /// lying on its side) is drawn again.
+    #[serde(default)]
+    pub primitives: Vec<Primitive>,
     /// Number of segments k (T = 48k with the default timing).
     pub count: usize,
     /// Seed of the goal generator.
@@ -291,7 +298,7 @@ impl ScenarioFile {
         let start = self.object.start_pose(path, &object, &ground)?;
         let regions = self.regions.build(path, &object)?;
         let fingers = self.fingers.build(path)?;
-        let (trajectory, goals) = self.motion.build(path, &start, &object)?;
+        let (trajectory, goals) = self.motion.build(path, &start, &object, &ground)?;
         self.motion
             .check_above_ground(path, &trajectory, &object, &ground)?;
         self.check_settings(path)?;
@@ -505,6 +512,7 @@ impl MotionSpec {
         f: &Path,
         start: &Isometry3<f64>,
         object: &BoxObject,
+        ground: &Ground,
     ) -> Result<(Trajectory, Vec<Goal>), ScenarioError> {
         let timing = self.timing(f)?;
         self.check_length(f, &timing)?;
@@ -531,7 +539,7 @@ impl MotionSpec {
                     "no motion: give [[motion.segment]] entries or [motion.random]",
                 ));
             }
-            (Some(r), true) => r.goals(f, start, object)?,
+            (Some(r), true) => r.goals(f, start, object, ground, &timing)?,
             (None, false) => self.segment_goals(f)?,
         };
         Ok((
@@ -669,12 +677,39 @@ impl MotionSpec {
 }
 
 impl RandomMotionSpec {
-    /// `count` goals drawn in turn from the pose the previous one reaches.
+    /// Draws a mixed composite's primitive again at most this often before giving up.
+    const MAX_DRAWS: usize = 100;
+
+    /// The primitives segments are drawn from (one: every segment is it).
+    pub fn choices(&self, f: &Path) -> Result<Vec<Primitive>, ScenarioError> {
+        match (self.primitive, self.primitives.is_empty()) {
+            (Some(p), true) => Ok(vec![p]),
+            (None, false) => Ok(self.primitives.clone()),
+            (Some(_), false) => Err(ScenarioError::invalid(
+                f,
+                "motion.random.primitives",
+                "give `primitive` (every segment the same) or `primitives` (a mixed composite), \
+                 not both",
+            )),
+            (None, true) => Err(ScenarioError::invalid(
+                f,
+                "motion.random.primitive",
+                "missing: give `primitive` or a list `primitives`",
+            )),
+        }
+    }
+
+    /// `count` goals drawn in turn from the pose the previous one reaches. With one
+    /// primitive the goals are drawn as they always were (the learning tasks' seeds keep
+    /// their motions); a mixed composite draws the primitive first, and again while the
+    /// segment would put the object through the ground.
     fn goals(
         &self,
         f: &Path,
         start: &Isometry3<f64>,
         object: &BoxObject,
+        ground: &Ground,
+        timing: &Timing,
     ) -> Result<Vec<Goal>, ScenarioError> {
         if self.count == 0 {
             return Err(ScenarioError::invalid(
@@ -683,11 +718,35 @@ impl RandomMotionSpec {
                 "must be at least 1",
             ));
         }
+        let choices = self.choices(f)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         let mut pose = *start;
         let mut goals = Vec::new();
-        for _ in 0..self.count {
-            let g = self.primitive.random_goal(&pose, &mut rng);
+        for k in 0..self.count {
+            let g = if let [only] = choices[..] {
+                only.random_goal(&pose, &mut rng)
+            } else {
+                let above = |g: &Goal| {
+                    Trajectory::from_goals(pose, std::slice::from_ref(g), object, timing.clone())
+                        .steps
+                        .iter()
+                        .all(|s| object.lowest_z(&s.pose) >= ground.height - 1e-6)
+                };
+                (0..Self::MAX_DRAWS)
+                    .map(|_| choices[rng.gen_range(0..choices.len())].random_goal(&pose, &mut rng))
+                    .find(above)
+                    .ok_or_else(|| {
+                        ScenarioError::invalid(
+                            f,
+                            "motion.random.primitives",
+                            format!(
+                                "no primitive of the list keeps the object above the ground in \
+                                 segment {k} ({} draws)",
+                                Self::MAX_DRAWS
+                            ),
+                        )
+                    })?
+            };
             pose = g.resolve(&pose, object);
             goals.push(g);
         }

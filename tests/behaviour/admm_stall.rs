@@ -7,7 +7,7 @@
 
 use crate::common;
 
-use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
+use dexplan::learn::tasks::{BASE_SCENARIO, SC_ONLY, composite_task};
 use dexplan::plan::admm::AdmmStatus;
 use dexplan::plan::plan_file::PlanEvaluation;
 use dexplan::plan::score::reward;
@@ -34,7 +34,7 @@ const IMPATIENT: usize = 3;
 
 #[test]
 fn a_stalled_solution_is_judged_by_its_pose_error() {
-    let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_014).unwrap();
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), SC_ONLY, 2, 1_002_014).unwrap();
     let seq = ContactSequence::parse(SEQUENCE, 2).unwrap();
     let threshold = task.settings().score.threshold;
 
@@ -60,7 +60,7 @@ fn a_stalled_solution_is_judged_by_its_pose_error() {
 
 #[test]
 fn require_balance_refuses_a_stalled_solution_that_ends_near_the_goal() {
-    let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_014).unwrap();
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), SC_ONLY, 2, 1_002_014).unwrap();
     let seq = ContactSequence::parse(SEQUENCE, 2).unwrap();
     task.settings_mut().admm.stall_iterations = IMPATIENT;
     let judged_by_d = score_sequence(&task, &seq).unwrap().evaluation;
@@ -81,7 +81,7 @@ fn a_solution_that_ends_near_the_goal_by_chance_is_refused() {
     // residual of about 0.4 N·m, spins the cube, and ends 16° from the goal (D < D_th).
     // The torque test rejects it after two iterations (its turning modes cannot give the
     // torque); here it is off, to test what decides without it.
-    let mut task = composite_task(&common::repo(BASE_SCENARIO), 3, 1_003_011).unwrap();
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), SC_ONLY, 3, 1_003_011).unwrap();
     let text = "3,5 0,5 1,5 1,5 1,5 1,5 1,5 0,5 4,5 4,5 4,5 4,5 4,5 4,0 4,5 4,5 4,5 4,5";
     let seq = ContactSequence::parse(text, 2).unwrap();
     let tested = score_sequence(&task, &seq).unwrap().evaluation;
@@ -114,7 +114,7 @@ fn the_default_stall_test_waits_for_a_slowly_settling_sequence() {
     // Four segments (T = 192), motion seed 1 004 009: the second sequence the learned search
     // tried. Given up after 6 iterations it is off balance by about 8e-3 N·m and the cube
     // spins; with the default patience it balances within tolerance and tracks the motion.
-    let mut task = composite_task(&common::repo(BASE_SCENARIO), 4, 1_004_009).unwrap();
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), SC_ONLY, 4, 1_004_009).unwrap();
     let text = "1,2 1,2 1,2 1,2 1,2 1,2 1,2 0,2 1,2 1,2 1,2 1,2 \
                 1,2 1,2 1,2 1,2 1,2 1,2 1,2 1,0 1,3 1,3 1,3 1,3";
     let seq = ContactSequence::parse(text, 2).unwrap();
@@ -141,7 +141,7 @@ fn the_default_stall_test_waits_for_a_sequence_that_balances_after_17_iterations
     // Two segments (T = 96), motion seed 1 002 016: the learned search's first sequence. Given
     // up after 14 iterations (10 at the largest ρ) it is off balance by about 2e-4 N·m and
     // ends 2° off the goal, within D ≤ 0.03; waited for, it balances and ends within 0.5°.
-    let mut task = composite_task(&common::repo(BASE_SCENARIO), 2, 1_002_016).unwrap();
+    let mut task = composite_task(&common::repo(BASE_SCENARIO), SC_ONLY, 2, 1_002_016).unwrap();
     let seq = ContactSequence::parse("0,2 0,2 1,2 1,2 1,2 1,2 1,2 0,2 1,2 1,2 1,2 1,2", 2).unwrap();
     let tolerance = task.settings().admm.torque_tolerance;
     let default = score_sequence(&task, &seq).unwrap().evaluation;

@@ -3,7 +3,7 @@
 
 use crate::common;
 
-use dexplan::learn::tasks::composite_task;
+use dexplan::learn::tasks::{SC_ONLY, composite_task};
 use dexplan::learn::{CollectSettings, Dataset, collect};
 use dexplan::plan::modes::ModeRules;
 
@@ -12,6 +12,8 @@ fn settings(tasks: usize) -> CollectSettings {
         scenario: common::repo(dexplan::learn::tasks::BASE_SCENARIO),
         tasks,
         segments: 1,
+        max_segments: 0,
+        primitives: Vec::new(),
         budget: 6,
         seed: 7,
         temperature: 0.1,
@@ -32,7 +34,8 @@ fn samples_follow_the_rules_and_the_search() {
     let data = Dataset::load(&path).unwrap();
     assert_eq!(data.tasks.len(), 2);
     for record in &data.tasks {
-        let problem = composite_task(&s.scenario, 1, s.seed + record.index as u64).unwrap();
+        let problem =
+            composite_task(&s.scenario, SC_ONLY, 1, s.seed + record.index as u64).unwrap();
         let rules = ModeRules::new(&problem.task, problem.reachability());
         assert_eq!(record.steps, 48);
         assert!(record.evaluations <= 6 && !record.samples.is_empty());

@@ -153,6 +153,7 @@ fn a_task_without_a_complete_sequence_is_recognised() {
         .chain([0, 1, 10006].map(|seed| {
             dexplan::learn::tasks::composite_task(
                 &common::repo(dexplan::learn::tasks::BASE_SCENARIO),
+                dexplan::learn::tasks::SC_ONLY,
                 6,
                 seed,
             )

@@ -22,6 +22,7 @@ mod inspect_cli;
 mod legal_actions;
 mod library_commands;
 mod mcts_search;
+mod mixed_composites;
 mod motion_derivatives;
 mod pinch_height;
 mod plan_cli;

@@ -83,6 +83,8 @@ fn collect_settings() -> CollectSettings {
         scenario: common::repo(dexplan::learn::tasks::BASE_SCENARIO),
         tasks: 4,
         segments: 1,
+        max_segments: 0,
+        primitives: Vec::new(),
         budget: 8,
         seed: 11,
         temperature: 0.1,
@@ -153,6 +155,7 @@ fn collection_and_training_repeat_exactly_and_the_model_guides_table1() {
         settings: Table1Settings {
             scenario: common::repo(dexplan::learn::tasks::BASE_SCENARIO),
             segments: vec![1],
+            primitives: dexplan::learn::tasks::SC_ONLY.to_vec(),
             tasks: 2,
             budget: 10,
             workers: 1,
