@@ -3,6 +3,7 @@
 use super::progress_bar;
 use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train};
 use dexplan::learn::{self, CollectSettings, TrainSettings};
+use dexplan::learn::features::GoalEncoding;
 use dexplan::motion::Primitive;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -99,6 +100,14 @@ pub struct TrainArgs {
     /// Mini-batch size.
     #[arg(long, default_value_t = TrainSettings::default().batch)]
     batch: usize,
+    /// Batches of states of similar length (the recurrent layer runs as long as a batch's
+    /// longest state; pays on data of mixed horizons).
+    #[arg(long)]
+    length_batches: bool,
+    /// How the networks read the goal: `world` (the paper's) or `local` (without the planar
+    /// position and heading).
+    #[arg(long, value_enum, default_value_t = GoalEncoding::World)]
+    goal_encoding: GoalEncoding,
     /// Adam step size.
     #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
     learning_rate: f64,
@@ -120,6 +129,8 @@ impl TrainArgs {
                 epochs: self.epochs,
                 patience: self.patience,
                 batch: self.batch,
+                length_batches: self.length_batches,
+                goal_encoding: self.goal_encoding,
                 learning_rate: self.learning_rate,
                 gate_precision: self.gate_precision,
                 ..TrainSettings::default()

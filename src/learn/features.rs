@@ -1,8 +1,10 @@
 //! What the networks see of a search state: the modes chosen so far as action indices and the
-//! intermediate goal λ_n as 12 numbers (SPEC §5).
+//! intermediate goal λ_n as 12 numbers (SPEC §5), in the world (the paper's) or without the
+//! planar position and heading (a model's [`GoalEncoding`]).
 
 use crate::plan::modes::{Mode, all_modes};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// Numbers in the goal encoding.
@@ -26,6 +28,47 @@ pub fn goal_features(goal: &[Isometry3<f64>; 2]) -> [f64; GOAL_FEATURES] {
         out[9 + i] = rel_r[i];
     }
     out
+}
+
+/// How a model reads the goal features.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalEncoding {
+    /// As [`goal_features`] gives them: the current pose in the world (SPEC §5).
+    #[default]
+    World,
+    /// The current pose without what the ground plane does not see: the planar position and
+    /// the heading are dropped (0), the height kept, and the rotation replaced by the
+    /// direction of gravity in the object's frame (its tilt); the relative motion ahead, in
+    /// the object's frame already, as it is. A composite that wanders far from where the
+    /// training tasks went reads the same as one that stayed near.
+    Local,
+}
+
+impl GoalEncoding {
+    /// `features` (of [`goal_features`]) as this encoding reads them.
+    pub fn encode(self, features: &[f64; GOAL_FEATURES]) -> [f64; GOAL_FEATURES] {
+        let mut out = *features;
+        if self == GoalEncoding::Local {
+            let r = UnitQuaternion::from_scaled_axis(Vector3::new(
+                features[3],
+                features[4],
+                features[5],
+            ));
+            let down = r.inverse() * Vector3::new(0.0, 0.0, -1.0);
+            out[0] = 0.0;
+            out[1] = 0.0;
+            out[3] = down.x;
+            out[4] = down.y;
+            out[5] = down.z;
+        }
+        out
+    }
+
+    /// Whether this is the default encoding (a model file leaves it out).
+    pub fn is_world(&self) -> bool {
+        *self == GoalEncoding::World
+    }
 }
 
 /// The action space of a hand (every two-finger mode, SPEC §4) and each mode's index.
@@ -104,6 +147,33 @@ mod tests {
         for (a, b) in f.iter().zip(expect) {
             assert!((a - b).abs() < 1e-12, "{f:?}");
         }
+    }
+
+    #[test]
+    fn the_local_encoding_sees_height_tilt_and_the_motion_ahead_not_where_or_which_way() {
+        // The same relative motion at two places and headings, one tilted 30° about x.
+        let at = |x: f64, y: f64, yaw: f64, tilt: f64| {
+            let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw.to_radians())
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tilt.to_radians());
+            let now = Isometry3::from_parts(Translation3::new(x, y, 0.05), r);
+            let step = Isometry3::from_parts(
+                Translation3::new(0.01, 0.0, 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.1),
+            );
+            GoalEncoding::Local.encode(&goal_features(&[now, now * step]))
+        };
+        let a = at(0.0, 0.0, 0.0, 0.0);
+        let b = at(0.3, -0.2, 135.0, 0.0);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-12, "{a:?} vs {b:?}");
+        }
+        assert!((a[2] - 0.05).abs() < 1e-12);
+        assert!((a[5] + 1.0).abs() < 1e-12, "upright: gravity along −z of the object");
+        // Tilted 30° about its x axis: gravity in its frame (0, −sin 30°, −cos 30°).
+        let c = at(0.1, 0.1, 40.0, 30.0);
+        let half = 30f64.to_radians();
+        assert!((c[4] + half.sin()).abs() < 1e-12 && (c[5] + half.cos()).abs() < 1e-12);
+        assert_eq!(GoalEncoding::World.encode(&a), a);
     }
 
     #[test]

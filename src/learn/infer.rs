@@ -150,7 +150,7 @@ impl Compiled {
             h = next;
         }
         let mut x = Vec::with_capacity(GOAL_FEATURES + width + self.actions + 1);
-        x.extend((0..GOAL_FEATURES).map(|k| ((state.goal[k] - norm.mean[k]) / norm.std[k]) as f32));
+        x.extend(norm.apply(state.goal));
         x.extend_from_slice(&h);
         let last = state.modes.last().map_or(self.actions, |&m| m as usize);
         x.extend((0..=self.actions).map(|a| if a == last { 1.0 } else { 0.0 }));

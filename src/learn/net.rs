@@ -12,7 +12,7 @@
 //! and keeps each as a [`Var`] in the network's [`VarMap`] (what the optimiser trains).
 
 use super::error::{LearnError, ParameterFault};
-use super::features::GOAL_FEATURES;
+use super::features::{GOAL_FEATURES, GoalEncoding};
 use candle_core::{D, DType, Device, Shape, Tensor, Var};
 use candle_nn::var_builder::SimpleBackend;
 use candle_nn::{Init, Linear, Module, VarBuilder, VarMap};
@@ -86,10 +86,14 @@ struct Step {
     mask: Tensor,
 }
 
-/// Mean and standard deviation of each goal feature over the training data.
+/// How the goal features are read: their encoding, then the mean and standard deviation of
+/// each encoded feature over the training data.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Normalization {
+    /// The encoding (default, and in models made before it: the world's).
+    #[serde(default, skip_serializing_if = "GoalEncoding::is_world")]
+    pub encoding: GoalEncoding,
     /// Means.
     pub mean: Vec<f64>,
     /// Standard deviations (at least 1e-6).
@@ -97,8 +101,12 @@ pub struct Normalization {
 }
 
 impl Normalization {
-    /// The statistics of `goals`.
-    pub fn of<'a>(goals: impl Iterator<Item = &'a [f64; GOAL_FEATURES]> + Clone) -> Self {
+    /// The statistics of `goals` read in `encoding`.
+    pub fn of<'a>(
+        goals: impl Iterator<Item = &'a [f64; GOAL_FEATURES]> + Clone,
+        encoding: GoalEncoding,
+    ) -> Self {
+        let goals = goals.map(move |g| encoding.encode(g));
         let n = goals.clone().count().max(1) as f64;
         let mut mean = vec![0.0; GOAL_FEATURES];
         for g in goals.clone() {
@@ -112,10 +120,32 @@ impl Normalization {
                 *v += (x - m) * (x - m) / n;
             }
         }
-        let std = var.iter().map(|v: &f64| v.sqrt().max(1e-6)).collect();
-        Self { mean, std }
+        let std = var.iter().map(|v: &f64| v.sqrt().max(STD_FLOOR)).collect();
+        Self {
+            encoding,
+            mean,
+            std,
+        }
+    }
+
+    /// The goal features as the network reads them: encoded, then (x − mean) / std, or 0 for
+    /// a feature that did not vary in the training data (std at its floor). The network never
+    /// learnt weights for such an input, so a task where it varies (a lift after training on
+    /// slides: height std 1e-6, 5 cm of it reading 5·10⁴) must not feed it.
+    pub fn apply(&self, goal: &[f64; GOAL_FEATURES]) -> [f32; GOAL_FEATURES] {
+        let g = self.encoding.encode(goal);
+        std::array::from_fn(|k| {
+            if self.std[k] <= STD_FLOOR {
+                0.0
+            } else {
+                ((g[k] - self.mean[k]) / self.std[k]) as f32
+            }
+        })
     }
 }
+
+/// The smallest standard deviation a goal feature is given (a constant feature's).
+const STD_FLOOR: f64 = 1e-6;
 
 impl Batch {
     /// Tensors for `states` over an action space of `actions` modes.
@@ -132,9 +162,7 @@ impl Batch {
         let mut last = vec![0f32; rows * (actions + 1)];
         let mut legal = vec![0f32; rows * actions];
         for (i, s) in states.iter().enumerate() {
-            for k in 0..GOAL_FEATURES {
-                goal.push(((s.goal[k] - norm.mean[k]) / norm.std[k]) as f32);
-            }
+            goal.extend(norm.apply(s.goal));
             let l = s.modes.last().map_or(start, |&m| m as u32) as usize;
             last[i * (actions + 1) + l] = 1.0;
             for &a in s.legal {
@@ -604,4 +632,29 @@ fn drop_units(x: &Tensor, p: f64, rng: &mut ChaCha8Rng) -> Result<Tensor, LearnE
         })
         .collect();
     Ok((x * Tensor::from_vec(mask, x.dims(), &Device::Cpu)?)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_feature_constant_in_training_is_not_fed_and_the_others_are_standardised() {
+        // Feature 2 (the height) is 0.05 in every sample, as in the SC-only data.
+        let goals: Vec<[f64; GOAL_FEATURES]> = (0..4)
+            .map(|i| {
+                let mut g = [0.0; GOAL_FEATURES];
+                g[0] = i as f64; // 0, 1, 2, 3: mean 1.5, std √1.25
+                g[2] = 0.05;
+                g
+            })
+            .collect();
+        let norm = Normalization::of(goals.iter(), GoalEncoding::World);
+        let mut lifted = goals[3];
+        lifted[2] = 0.15;
+        let x = norm.apply(&lifted);
+        assert!((x[0] as f64 - 1.5 / 1.25f64.sqrt()).abs() < 1e-6);
+        assert_eq!(norm.apply(&goals[0])[2], 0.0);
+        assert_eq!(x[2], 0.0, "a lift must not read 10⁵");
+    }
 }

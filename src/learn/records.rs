@@ -3,6 +3,7 @@
 //!
 //! Data collection, training and model files all read these, so they sit below all three.
 
+use super::features::GoalEncoding;
 use super::net::NetConfig;
 use super::tasks::{COLLECT_SCENARIO, SC_ONLY, TEST_SEED_BASE};
 use crate::motion::Primitive;
@@ -110,6 +111,16 @@ pub struct TrainSettings {
     pub epochs: usize,
     /// Mini-batch size (default 128).
     pub batch: usize,
+    /// Mini-batches of states of similar length (default false): each epoch's shuffled order
+    /// is cut into windows of 32 batches, each window sorted by the number of modes chosen
+    /// so far, cut into batches, and the batches shuffled. The recurrent layer runs as many
+    /// steps as a batch's longest state, so on data of mixed horizons this costs a fraction;
+    /// off, the shipped `sc96.json` is reproduced as it was trained.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub length_batches: bool,
+    /// How the networks read the goal (default: in the world, as the paper).
+    #[serde(skip_serializing_if = "GoalEncoding::is_world")]
+    pub goal_encoding: GoalEncoding,
     /// Adam step size (default 1e-3).
     pub learning_rate: f64,
     /// Fraction of the tasks held out for validation (default 0.1).
@@ -133,6 +144,8 @@ impl Default for TrainSettings {
             seed: 0,
             epochs: 300,
             batch: 128,
+            length_batches: false,
+            goal_encoding: GoalEncoding::World,
             learning_rate: 1e-3,
             validation: 0.1,
             patience: 20,

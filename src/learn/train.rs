@@ -48,7 +48,7 @@ pub fn train(
     settings.validate()?;
     let hand = Hand::common(data)?;
     let split = Split::by_motion(data, settings);
-    let norm = Normalization::of(split.fit.iter().map(|s| &s.goal));
+    let norm = Normalization::of(split.fit.iter().map(|s| &s.goal), settings.goal_encoding);
     let ctx = Fit {
         settings,
         norm: &norm,
@@ -197,6 +197,9 @@ struct Score {
     accuracy: f64,
 }
 
+/// Batches per window of states sorted by length (`TrainSettings::length_batches`).
+const LENGTH_WINDOW: usize = 32;
+
 /// What fitting one network needs.
 struct Fit<'a> {
     settings: &'a TrainSettings,
@@ -293,13 +296,35 @@ impl Fit<'_> {
         rng: &mut ChaCha8Rng,
     ) -> Result<f64, LearnError> {
         let mut total = 0.0;
-        for chunk in order.chunks(self.settings.batch) {
+        for chunk in self.batches(order, fit_set, rng) {
             let rows: Vec<&Sample> = chunk.iter().map(|&i| fit_set[i]).collect();
             let loss = self.loss(net, &rows, weight, Some(&mut *rng))?;
             opt.backward_step(&loss.tensor)?;
             total += loss.value * rows.len() as f64;
         }
         Ok(total / fit_set.len() as f64)
+    }
+
+    /// The mini-batches of one epoch from its shuffled `order`: consecutive runs of it, or with
+    /// `length_batches` runs of states of similar length in shuffled order.
+    fn batches(
+        &self,
+        order: &[usize],
+        fit_set: &[&Sample],
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Vec<usize>> {
+        let size = self.settings.batch;
+        if !self.settings.length_batches {
+            return order.chunks(size).map(<[usize]>::to_vec).collect();
+        }
+        let mut batches = Vec::new();
+        for window in order.chunks(size * LENGTH_WINDOW) {
+            let mut w = window.to_vec();
+            w.sort_by_key(|&i| fit_set[i].modes.len());
+            batches.extend(w.chunks(size).map(<[usize]>::to_vec));
+        }
+        batches.shuffle(rng);
+        batches
     }
 
     /// The score early stopping looks at: on `val`, or with nothing held out the training
@@ -519,4 +544,66 @@ impl Tally {
 /// a / b, or 1 when there is nothing to count.
 fn rate(a: usize, b: usize) -> f64 {
     if b > 0 { a as f64 / b as f64 } else { 1.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::features::GOAL_FEATURES;
+
+    fn sample(length: usize) -> Sample {
+        Sample {
+            modes: vec![0; length],
+            goal: [0.0; GOAL_FEATURES],
+            legal: vec![0],
+            policy: vec![1.0],
+            value: 0.0,
+            reward: 0.0,
+        }
+    }
+
+    #[test]
+    fn length_batches_hold_every_sample_once_in_batches_of_similar_length() {
+        let samples: Vec<Sample> = (0..5000).map(|i| sample((i * 7919) % 48)).collect();
+        let rows: Vec<&Sample> = samples.iter().collect();
+        let norm = Normalization {
+            encoding: Default::default(),
+            mean: vec![0.0; GOAL_FEATURES],
+            std: vec![1.0; GOAL_FEATURES],
+        };
+        let settings = TrainSettings {
+            batch: 16,
+            length_batches: true,
+            ..TrainSettings::default()
+        };
+        let fit = Fit {
+            settings: &settings,
+            norm: &norm,
+            actions: 1,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut order: Vec<usize> = (0..rows.len()).collect();
+        order.shuffle(&mut rng);
+        let batches = fit.batches(&order, &rows, &mut rng);
+        let mut seen: Vec<usize> = batches.iter().flatten().copied().collect();
+        seen.sort();
+        assert_eq!(seen, (0..rows.len()).collect::<Vec<_>>());
+        assert!(batches.iter().all(|b| !b.is_empty() && b.len() <= 16));
+        // The recurrent steps a batch runs: its longest state. Lengths uniform on 0..48: a
+        // plain batch of 16 runs E[max] = 47·16/17 ≈ 44 steps; a sorted window of 32 batches
+        // splits the lengths into 32 bands, each batch ≈ the mean 23.5 plus its band, ≈ 24.3:
+        // a ratio of ≈ 0.55.
+        let steps = |bs: &[Vec<usize>]| -> usize {
+            bs.iter()
+                .map(|b| b.iter().map(|&i| rows[i].modes.len()).max().unwrap())
+                .sum()
+        };
+        let plain: Vec<Vec<usize>> = order.chunks(16).map(<[usize]>::to_vec).collect();
+        assert!(
+            (steps(&batches) as f64) < 0.6 * steps(&plain) as f64,
+            "{} against {}",
+            steps(&batches),
+            steps(&plain)
+        );
+    }
 }

@@ -80,6 +80,7 @@ pub fn fresh_model(regions: usize, seed: u64) -> dexplan::learn::Model {
             gate: 0.5,
             policy_value: FitReport::default(),
             normalization: Normalization {
+                encoding: Default::default(),
                 mean: vec![0.0; 12],
                 std: vec![1.0; 12],
             },
