@@ -2,8 +2,8 @@
 
 use super::progress_bar;
 use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train};
-use dexplan::learn::{self, CollectSettings, TrainSettings};
 use dexplan::learn::features::GoalEncoding;
+use dexplan::learn::{self, CollectSettings, TrainSettings};
 use dexplan::motion::Primitive;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -57,6 +57,8 @@ pub struct ReportFiles {
     pub report: PathBuf,
     /// The runs, as JSON lines.
     pub runs: PathBuf,
+    /// A plot of the runs (`table1`'s evaluations and successes against T), if any.
+    pub plot: Option<PathBuf>,
 }
 
 impl fmt::Display for ReportFiles {
@@ -66,7 +68,11 @@ impl fmt::Display for ReportFiles {
             "report written to {} (runs in {})",
             self.report.display(),
             self.runs.display()
-        )
+        )?;
+        if let Some(p) = &self.plot {
+            writeln!(f, "plot written to {}", p.display())?;
+        }
+        Ok(())
     }
 }
 
@@ -94,6 +100,7 @@ pub fn table3_command(
     Ok(ReportFiles {
         report: c.out.clone(),
         runs: raw,
+        plot: None,
     })
 }
 
@@ -178,9 +185,11 @@ pub fn table1_command(
     let notes = model_notes(c, &learned, started.elapsed().as_secs_f64());
     let md = table1::markdown(&runs, &sets, &c.settings, &notes, &c.command_line);
     let raw = write_report(&c.out, &md, &runs)?;
+    let plot = table1::plot(&runs, &c.out.with_extension("png"))?;
     Ok(ReportFiles {
         report: c.out.clone(),
         runs: raw,
+        plot: Some(plot),
     })
 }
 

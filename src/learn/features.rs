@@ -168,7 +168,10 @@ mod tests {
             assert!((x - y).abs() < 1e-12, "{a:?} vs {b:?}");
         }
         assert!((a[2] - 0.05).abs() < 1e-12);
-        assert!((a[5] + 1.0).abs() < 1e-12, "upright: gravity along −z of the object");
+        assert!(
+            (a[5] + 1.0).abs() < 1e-12,
+            "upright: gravity along −z of the object"
+        );
         // Tilted 30° about its x axis: gravity in its frame (0, −sin 30°, −cos 30°).
         let c = at(0.1, 0.1, 40.0, 30.0);
         let half = 30f64.to_radians();

@@ -2,12 +2,15 @@
 //! numbers.
 
 use super::paper::{PaperTables, Table1Row};
+use super::plots::{Panel, PlotError, draw};
 use super::table3::pair;
 use crate::experiment::table1::{Table1Run, Table1Settings, TestTasks};
 use crate::experiment::{Run, Summary};
 use crate::learn::tasks::{SC_ONLY, TEST_SEED_BASE};
 use crate::motion::Primitive;
+use plotters::style::RGBColor;
 use std::fmt::Write;
+use std::path::{Path, PathBuf};
 
 /// The Markdown report: one row per length and guide, the paper's row beside it.
 pub fn markdown(
@@ -115,6 +118,44 @@ fn method(settings: &Table1Settings) -> String {
          (its mean is given per length). Paper figures: its Table I (Python, the authors' \
          machine); it has no T = 288 or 384.\n",
         settings.tasks, TEST_SEED_BASE, settings.budget, settings.workers
+    )
+}
+
+/// Draws the table's evaluations and successes against T, the untrained search beside the
+/// learned one (average evaluations per task, budget-exhausted runs counted at the budget;
+/// successes in % of the tasks), into `file` (PNG).
+pub fn plot(runs: &[Table1Run], file: &Path) -> Result<PathBuf, PlotError> {
+    let mut lengths: Vec<usize> = runs.iter().map(|r| r.steps).collect();
+    lengths.sort_unstable();
+    lengths.dedup();
+    let of = |t: usize, learned: bool| {
+        let these: Vec<Run> = runs
+            .iter()
+            .filter(|r| r.steps == t && (r.model != "untrained") == learned)
+            .map(|r| r.run.clone())
+            .collect();
+        Summary::of(&these)
+    };
+    let panel = |title: &str, learned: bool, value: &dyn Fn(&Summary) -> f64, color| Panel {
+        title: title.to_string(),
+        values: lengths.iter().map(|&t| value(&of(t, learned))).collect(),
+        color,
+    };
+    let evals = |m: &Summary| m.evals_avg;
+    let success = |m: &Summary| 100.0 * m.success as f64 / m.runs.max(1) as f64;
+    let (grey, blue) = (RGBColor(140, 140, 140), RGBColor(50, 110, 200));
+    let names: Vec<String> = lengths.iter().map(|t| format!("T={t}")).collect();
+    draw(
+        file,
+        (1000, 700),
+        &[
+            panel("untrained: evaluations (average)", false, &evals, grey),
+            panel("learned: evaluations (average)", true, &evals, blue),
+            panel("untrained: success [%]", false, &success, grey),
+            panel("learned: success [%]", true, &success, blue),
+        ],
+        &names,
+        2,
     )
 }
 
