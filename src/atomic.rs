@@ -110,9 +110,11 @@ mod tests {
             1,
             "temporary removed"
         );
-        // A missing directory is an error too, and creates nothing.
-        assert!(write(&d.join("missing/out.json"), "x").is_err());
-        assert!(!d.join("missing").exists());
+        // A folder that cannot be made (a file stands where it would be) is an error too,
+        // and creates nothing.
+        std::fs::write(d.join("file"), "").unwrap();
+        assert!(write(&d.join("file/sub/out.json"), "x").is_err());
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 2);
         std::fs::remove_dir_all(&d).unwrap();
     }
 }
