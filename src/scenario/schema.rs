@@ -654,26 +654,32 @@ impl MotionSpec {
         object: &BoxObject,
         ground: &Ground,
     ) -> Result<(), ScenarioError> {
-        for (k, s) in trajectory.steps.iter().enumerate() {
-            if object.lowest_z(&s.pose) < ground.height - 1e-6 {
-                let seg = k / trajectory.timing.segment_steps();
-                let field = if self.random.is_some() {
-                    "motion.random".to_string()
-                } else {
-                    format!("motion.segment[{seg}]")
-                };
-                return Err(ScenarioError::invalid(
-                    f,
-                    field,
-                    format!(
-                        "the goal puts the object through the ground at step {k} (t = {:.1} s)",
-                        k as f64 * trajectory.timing.dt
-                    ),
-                ));
-            }
-        }
-        Ok(())
+        let Some(k) = below_ground(trajectory, object, ground) else {
+            return Ok(());
+        };
+        let seg = k / trajectory.timing.segment_steps();
+        let field = if self.random.is_some() {
+            "motion.random".to_string()
+        } else {
+            format!("motion.segment[{seg}]")
+        };
+        Err(ScenarioError::invalid(
+            f,
+            field,
+            format!(
+                "the goal puts the object through the ground at step {k} (t = {:.1} s)",
+                k as f64 * trajectory.timing.dt
+            ),
+        ))
     }
+}
+
+/// The first step at which `trajectory` puts `object` through the ground (beyond 1 µm), if any.
+fn below_ground(trajectory: &Trajectory, object: &BoxObject, ground: &Ground) -> Option<usize> {
+    trajectory
+        .steps
+        .iter()
+        .position(|s| object.lowest_z(&s.pose) < ground.height - 1e-6)
 }
 
 impl RandomMotionSpec {
@@ -727,10 +733,13 @@ impl RandomMotionSpec {
                 only.random_goal(&pose, &mut rng)
             } else {
                 let above = |g: &Goal| {
-                    Trajectory::from_goals(pose, std::slice::from_ref(g), object, timing.clone())
-                        .steps
-                        .iter()
-                        .all(|s| object.lowest_z(&s.pose) >= ground.height - 1e-6)
+                    let t = Trajectory::from_goals(
+                        pose,
+                        std::slice::from_ref(g),
+                        object,
+                        timing.clone(),
+                    );
+                    below_ground(&t, object, ground).is_none()
                 };
                 (0..Self::MAX_DRAWS)
                     .map(|_| choices[rng.gen_range(0..choices.len())].random_goal(&pose, &mut rng))
