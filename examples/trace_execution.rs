@@ -1,9 +1,10 @@
 //! Prints an execution of a scenario's plan every 0.2 s: object error, each finger's
 //! reference error and contact forces, the first feasible plan of the untrained search, on
-//! Rapier. `cargo run --example trace_execution -- SCENARIO`, or `-- CAMPAIGN INDEX` for a
+//! Rapier (`TRACE_BACKEND=mujoco`: on MuJoCo). `cargo run --example trace_execution -- SCENARIO`, or `-- CAMPAIGN INDEX` for a
 //! campaign's variant (planned as believed, executed in its world). `TRACE_TIPS=1` adds each
 //! tip's reference error and where it touches the object, `TRACE_CONTACTS=1` every contact
-//! on the object with its normal force and friction (and the friction's share of the normal force).
+//! on the object with its normal force and friction (and the friction's share of the normal force),
+//! `TRACE_PLAN=1` the plan's every step: each finger's region, location (object frame, mm) and force.
 
 use dexplan::campaign::Campaign;
 use dexplan::plan::mcts::plan;
@@ -62,12 +63,14 @@ impl ExecutionObserver for Trace {
             for c in s.contacts {
                 let local = s.object.pose.inverse_transform_point(&c.point);
                 println!(
-                    "    {:?} at obj ({:6.3},{:6.3},{:6.3}) N {:5.2}",
+                    "    {:?} at obj ({:6.3},{:6.3},{:6.3}) N {:5.2} friction {:5.2} ({:.2} of N)",
                     c.with,
                     local.x,
                     local.y,
                     local.z,
-                    c.force.norm()
+                    c.force.norm(),
+                    c.friction,
+                    c.friction / c.force.norm().max(1e-9)
                 );
             }
         }
@@ -116,8 +119,35 @@ fn main() -> anyhow::Result<()> {
         .plan
         .ok_or_else(|| anyhow::anyhow!("the search found no plan to execute"))?;
     println!("sequence {}", p.contact_sequence().to_text());
+    if std::env::var("TRACE_PLAN").is_ok() {
+        for (k, st) in p.steps.iter().enumerate() {
+            let fs: Vec<String> = st
+                .fingers
+                .iter()
+                .map(|f| {
+                    format!(
+                        "r{} loc {:?} f ({:.2},{:.2},{:.2})",
+                        f.region,
+                        f.location_object.map(|l| [
+                            (l[0] * 1e3).round(),
+                            (l[1] * 1e3).round(),
+                            (l[2] * 1e3).round()
+                        ]),
+                        f.force_world[0],
+                        f.force_world[1],
+                        f.force_world[2]
+                    )
+                })
+                .collect();
+            println!("step {k}: {}", fs.join(" | "));
+        }
+    }
     let scene = Scene::of(&world.problem.task);
-    let mut sim = Backend::Rapier.build(&scene, &world.sim)?;
+    let backend = match std::env::var("TRACE_BACKEND").as_deref() {
+        Ok("mujoco") => Backend::Mujoco,
+        _ => Backend::Rapier,
+    };
+    let mut sim = backend.build(&scene, &world.sim)?;
     let inputs = ExecutionInputs {
         plan: &p,
         fingers: &scene.fingers,

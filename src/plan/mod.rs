@@ -7,6 +7,7 @@ pub mod plan_file;
 pub mod policy;
 pub mod problem;
 pub mod reach;
+pub mod roll;
 pub mod score;
 pub mod sequence;
 pub mod squeeze;

@@ -73,6 +73,11 @@ pub struct PlanFinger {
     pub location_world: Option<[f64; 3]>,
     /// Force on the object, world frame [N].
     pub force_world: [f64; 3],
+    /// Where the sticking tip's contact has rolled to from `location_object` as the finger
+    /// follows the plan, object frame [m] (see `plan::roll`; absent in plans made without
+    /// `roll_tips` or before it, and when free). The executor tracks the rolled point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roll_object: Option<[f64; 3]>,
 }
 
 /// One ground contact at a step.
@@ -307,11 +312,23 @@ fn finger_problem(
         return Some((field("force_world"), why));
     }
     let Some(r) = task.region(region) else {
+        if f.roll_object.is_some() {
+            let why = "a free finger cannot roll".to_string();
+            return Some((field("roll_object"), why));
+        }
         return (f.location_object.is_some() || f.force_world != [0.0; 3]).then(|| {
             let why = "a free finger with a contact point or force".to_string();
             (field("location_object"), why)
         });
     };
+    if let Some(roll) = f.roll_object {
+        let size = task.object.size.norm();
+        let d = Vector3::from(roll);
+        if !d.iter().all(|v| v.is_finite()) || d.norm() > size {
+            let why = format!("{roll:?} m is not finite or longer than the object ({size} m)");
+            return Some((field("roll_object"), why));
+        }
+    }
     let Some(p) = f.location_object else {
         let why = format!("missing for a finger on region {region}");
         return Some((field("location_object"), why));

@@ -9,6 +9,7 @@ use crate::plan::plan_file::{
     ContactPlan, PLAN_FORMAT, PlanDesired, PlanEvaluation, PlanFinger, PlanGround, PlanObject,
     PlanRegion, PlanResidual, PlanStep, quat, v3,
 };
+use crate::plan::roll::roll_contacts;
 use crate::plan::sequence::{ContactSequence, SequenceError};
 use crate::plan::squeeze::{Grip, Joints, squeeze};
 use crate::task::Task;
@@ -110,6 +111,9 @@ pub fn score_sequence(
         admm_time_s,
         wall_time_s: started.elapsed().as_secs_f64(),
     };
+    if evaluation.feasible && settings.admm.roll_tips {
+        roll_contacts(task, &mut applied.steps, &settings.ik_settings());
+    }
     if evaluation.feasible && settings.admm.grip_utilisation < 1.0 {
         grip(problem, &mut applied.steps);
     }
@@ -195,6 +199,7 @@ fn finger_contacts(
                 location_object: loc.map(|p| v3(&p.coords)),
                 location_world: loc.map(|p| v3(&(state.pose * p).coords)),
                 force_world: v3(&f),
+                roll_object: None,
             }
         })
         .collect()

@@ -21,8 +21,12 @@ const SEARCH_ITERATIONS: usize = 80;
 
 /// A finger force at most this large [N] is no force: it needs no friction (a finger at
 /// its cone's apex would otherwise count as infinitely used, and a squeeze that makes it
-/// push along a chord outside its cone would look like an improvement).
-const IDLE_FORCE: f64 = 1e-9;
+/// push along a chord outside its cone would look like an improvement). 1 mN is far below
+/// what moves any object here and far above the solvers' noise: with 1e-9 N, forces of
+/// 1e-7 N left by the solvers in a static phase (pointing anywhere) were "squeezed" to 8.8 N
+/// along a chord that leaves the top finger of SC at twice its cone, and it slid 16 mm before
+/// the object moved.
+const IDLE_FORCE: f64 = 1e-3;
 
 /// Share of a joint's effort limit that a squeeze may raise its torque to: the rest is the
 /// impedance controller's, for its corrections.
@@ -239,6 +243,18 @@ mod tests {
         squeeze(&mut g, 0.8, 0.5, 10.0);
         assert!(g[0].force.norm() <= 1e-9, "{}", g[0].force);
         assert!((g[1].utilisation(0.8) - 0.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn solver_noise_in_a_static_phase_is_not_squeezed() {
+        // A static step: both fingers touch with forces of 1e-7 N pointing anywhere (what the
+        // solvers leave where nothing needs pushing). Nothing moves, so nothing is squeezed.
+        let mut g = turning_pair();
+        g[0].force = Vector3::new(0.6e-7, 0.8e-7, 0.0);
+        g[1].force = Vector3::new(0.0, -0.6e-7, 0.8e-7);
+        let before = g;
+        squeeze(&mut g, 0.8, 0.5, 10.0);
+        assert_eq!(g, before);
     }
 
     #[test]

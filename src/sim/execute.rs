@@ -14,6 +14,7 @@ use super::impedance::{self, TipReference};
 use super::{ContactBody, ObjectState, SimContact, SimSettings, Simulator};
 use crate::dynamics::PoseError;
 use crate::plan::plan_file::{ContactPlan, PlanDesired};
+use crate::plan::roll::{RolledContact, restore_torque};
 use crate::world::{Finger, IkSettings, JointAngles};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
@@ -117,6 +118,48 @@ struct Context<'a> {
     plan: &'a ContactPlan,
     motion: DesiredMotion,
     settings: &'a SimSettings,
+    /// Each step's finger forces, world frame [N]: the plan's, with the internal pair that
+    /// restores their torque at the rolled contact points (`plan::roll`).
+    forces: Vec<Vec<Vector3<f64>>>,
+}
+
+/// Every step's finger forces of `plan`, the torque they had at the planned points restored
+/// at the rolled ones where the plan has rolls and two fingers touch.
+fn commanded_forces(plan: &ContactPlan) -> Vec<Vec<Vector3<f64>>> {
+    plan.steps
+        .iter()
+        .map(|step| {
+            let rot = desired_state(&step.desired).pose.rotation;
+            let mut forces: Vec<Vector3<f64>> = step
+                .fingers
+                .iter()
+                .map(|f| Vector3::from(f.force_world))
+                .collect();
+            let touching: Vec<(usize, RolledContact)> = step
+                .fingers
+                .iter()
+                .enumerate()
+                .filter_map(|(c, f)| {
+                    let planned = Vector3::from(f.location_object?);
+                    let roll = Vector3::from(f.roll_object.unwrap_or_default());
+                    Some((
+                        c,
+                        RolledContact {
+                            planned: rot * planned,
+                            rolled: rot * (planned + roll),
+                            force: forces[c],
+                        },
+                    ))
+                })
+                .collect();
+            let mut contacts: Vec<RolledContact> = touching.iter().map(|(_, r)| *r).collect();
+            restore_torque(&mut contacts);
+            for ((c, _), r) in touching.iter().zip(&contacts) {
+                forces[*c] = r.force;
+            }
+            forces
+        })
+        .collect()
 }
 
 /// A point on the desired motion and its velocity.
@@ -136,11 +179,13 @@ struct ContactGeometry {
     normal: Vector3<f64>,
 }
 
+/// Finger c's contact at step k: its planned location, rolled where the plan has a roll.
 fn contact_geometry(plan: &ContactPlan, c: usize, k: usize) -> Option<ContactGeometry> {
     let f = &plan.steps[k].fingers[c];
     let region = plan.regions.get(f.region.checked_sub(1)?)?;
+    let roll = Vector3::from(f.roll_object.unwrap_or_default());
     Some(ContactGeometry {
-        location: Point3::from(f.location_object?),
+        location: Point3::from(f.location_object?) + roll,
         normal: Vector3::from(region.normal),
     })
 }
@@ -158,6 +203,33 @@ impl Context<'_> {
         Some(FacePoint {
             position: p,
             velocity: desired.velocity + desired.angular_velocity.cross(&r.coords),
+        })
+    }
+
+    /// [`Self::face_point`] of step k of a contact that lasts to step `last`, its location
+    /// moving on the object from step k's to step k + 1's over the step (rolling tips move
+    /// it: see `plan::roll`), and the velocity with that motion.
+    fn contact_point(
+        &self,
+        c: usize,
+        [k, last]: [usize; 2],
+        t: f64,
+        offset: f64,
+    ) -> Option<FacePoint> {
+        let at_k = self.face_point(c, k, t, offset)?;
+        let (Some(g0), Some(g1)) = (
+            contact_geometry(self.plan, c, k),
+            contact_geometry(self.plan, c, (k + 1).min(last)),
+        ) else {
+            return Some(at_k);
+        };
+        let dt = self.plan.dt;
+        let a = (t / dt - k as f64).clamp(0.0, 1.0);
+        let rotation = self.motion.at(t).pose.rotation;
+        let shift = g1.location - g0.location;
+        Some(FacePoint {
+            position: at_k.position + rotation * shift * a,
+            velocity: at_k.velocity + rotation * shift / dt,
         })
     }
 
@@ -418,16 +490,14 @@ impl FingerSchedule {
         let (plan, c) = (ctx.plan, self.c);
         let dt = plan.dt;
         let k = ((t / dt).floor() as usize).clamp(first, last);
-        let point = ctx.face_point(c, k, t, self.touch).unwrap_or(FacePoint {
-            position: self.start,
-            velocity: Vector3::zeros(),
-        });
-        let f0 = Vector3::from(plan.steps[k].fingers[c].force_world);
-        let f1 = if k < last {
-            Vector3::from(plan.steps[k + 1].fingers[c].force_world)
-        } else {
-            f0
-        };
+        let point = ctx
+            .contact_point(c, [k, last], t, self.touch)
+            .unwrap_or(FacePoint {
+                position: self.start,
+                velocity: Vector3::zeros(),
+            });
+        let f0 = ctx.forces[k][c];
+        let f1 = if k < last { ctx.forces[k + 1][c] } else { f0 };
         let a = (t / dt - k as f64).clamp(0.0, 1.0);
         TipReference {
             position: point.position,
@@ -642,6 +712,7 @@ impl<'a> Executor<'a> {
             plan: inputs.plan,
             motion: DesiredMotion::of(inputs.plan),
             settings: inputs.settings,
+            forces: commanded_forces(inputs.plan),
         };
         let fingers = inputs.fingers;
         let schedules = (0..fingers.len())

@@ -44,7 +44,10 @@ struct Mjcf {
 }
 
 /// The scene as MJCF text. Solver settings: elliptic friction cones with `impratio` 10 (so
-/// sticking contacts hold, as the plans assume), the implicit-fast integrator, Newton solver,
+/// sticking contacts hold, as the plans assume) and 10 no-slip iterations (MuJoCo's soft
+/// friction lets a contact inside its cone creep: a fingertip that should stick and roll over
+/// the face slid instead, 10 of the 15 mm it rolls in Rapier on the rotating primitive, and
+/// the turn ended 7° short; with the no-slip pass 2.5°), the implicit-fast integrator, Newton solver,
 /// `timestep` from the settings; contact softness `solref = "0.002 1"` (stiff, critically
 /// damped at a 2 ms time constant, twice the step).
 pub fn scene_mjcf(scene: &Scene, settings: &SimSettings) -> String {
@@ -96,7 +99,7 @@ impl Mjcf {
         let _ = writeln!(s, "  <compiler angle=\"radian\"/>");
         let _ = writeln!(
             s,
-            "  <option timestep=\"{}\" gravity=\"0 0 -9.81\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"50\"/>",
+            "  <option timestep=\"{}\" gravity=\"0 0 -9.81\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"50\" noslip_iterations=\"10\"/>",
             settings.dt
         );
         let _ = writeln!(

@@ -41,7 +41,9 @@ fn finger_wrench(step: &PlanStep) -> (Vector3<f64>, Vector3<f64>) {
     (force, torque)
 }
 
-/// |f_t| / (μ f_n) of every touching finger at a step, from the file.
+/// |f_t| / (μ f_n) of every touching finger at a step, from the file; a force under 1 mN
+/// needs no friction (0: the solvers leave such forces, pointing anywhere, where nothing is
+/// pushed).
 fn utilisations(plan: &ContactPlan, step: &PlanStep) -> Vec<f64> {
     let rot = rotation(step);
     step.fingers
@@ -51,6 +53,9 @@ fn utilisations(plan: &ContactPlan, step: &PlanStep) -> Vec<f64> {
             let region = &plan.regions[f.region - 1];
             let inward = -(rot * Vector3::from(region.normal));
             let force = Vector3::from(f.force_world);
+            if force.norm() < 1e-3 {
+                return 0.0;
+            }
             let fn_ = force.dot(&inward);
             (force - inward * fn_).norm() / (plan.object.mu * fn_)
         })

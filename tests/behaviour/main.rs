@@ -32,6 +32,7 @@ mod policy_training;
 mod pose_regression;
 mod recording;
 mod robust_selection;
+mod rolling_tips;
 mod same_seed_same_output;
 mod scenario_errors;
 mod sim_backends;

@@ -108,6 +108,11 @@ pub struct AdmmSettings {
     /// until each uses at most this share of its friction cone, |f_t| ≤ u·μ·f_n, where the
     /// force bound allows (default 0.5; 1 keeps the ADMM's forces; see `plan::squeeze`).
     pub grip_utilisation: f64,
+    /// After the ADMM, a feasible plan's contact locations roll with the fingertips: a tip
+    /// that sticks rolls over the face as its finger's last link turns against the object, and
+    /// the finger forces are corrected to keep each step's torque there (default true; false
+    /// keeps every location where the ADMM put it; see `plan::roll`).
+    pub roll_tips: bool,
     /// Where fingers alone hold the object (no ground contact, two fingers or more), every
     /// finger whose region reaches above the centre of mass touches at least this share of the
     /// way from the centre's height to the region's top (default 0.5; 0 is the paper's
@@ -161,6 +166,7 @@ impl Default for AdmmSettings {
             ground_floor_share: 0.85,
             max_force: 10.0,
             grip_utilisation: 0.5,
+            roll_tips: true,
             pinch_height: 0.5,
             dual_steps: true,
             solver_tolerance: 1e-8,
