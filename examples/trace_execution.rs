@@ -7,8 +7,8 @@
 //! `TRACE_PLAN=1` the plan's every step: each finger's region, location (object frame, mm) and force.
 
 use dexplan::campaign::Campaign;
-use dexplan::plan::mcts::plan;
 use dexplan::plan::policy::Uniform;
+use dexplan::plan::stages::plan;
 use dexplan::scenario::{Loaded, Scenario};
 use dexplan::sim::execute::{ExecSample, ExecutionInputs, ExecutionObserver, execute};
 use dexplan::sim::{Backend, ContactBody, Scene};

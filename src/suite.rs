@@ -2,9 +2,10 @@
 //! suites of them: results appended as JSON lines as each task finishes, so an interrupted
 //! suite keeps what it had and resumes where it stopped.
 
-use crate::plan::mcts::{Search, SearchOutcome, SearchStatus};
+use crate::plan::mcts::{SearchOutcome, SearchStatus};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::PolicyValue;
+use crate::plan::stages::StagedSearch;
 use crate::pool;
 use crate::record::{RecordError, Recorder};
 use crate::scenario::{GoalTask, Inputs, Judgement, Loaded, MotionSearch, Scenario, ScenarioError};
@@ -180,7 +181,7 @@ fn run_task(
     execute_best: bool,
 ) -> Result<RunOutput, RunError> {
     let problem = &scenario.problem;
-    let mut search = Search::new(problem, policy, problem.settings().mcts.clone());
+    let mut search = StagedSearch::new(problem, policy, problem.settings().mcts.clone());
     let mut proof = prove_plans(&mut search, scenario, backend)?;
     let outcome = search.outcome();
     let best = outcome.plan.as_ref().filter(|_| execute_best);
@@ -272,7 +273,7 @@ fn accepted(scenario: &Scenario, e: &Execution) -> bool {
 /// accepted as executed, the one whose worst execution ended closest to the goal, and when
 /// there is none the one that ended closest.
 fn prove_plans(
-    search: &mut Search,
+    search: &mut StagedSearch,
     scenario: &Scenario,
     backend: Backend,
 ) -> Result<Proof, RunError> {

@@ -86,6 +86,19 @@ impl Task {
         }
     }
 
+    /// The task's first `steps` steps: the motion up to there, with the segment ends (and
+    /// their goals) it reaches.
+    pub fn prefix(&self, steps: usize) -> Task {
+        let n = steps.min(self.trajectory.len());
+        let mut t = self.clone();
+        t.trajectory.steps.truncate(n);
+        t.trajectory.goals.retain(|g| g.step < n);
+        t.goals.truncate(t.trajectory.goals.len());
+        t.ground_contacts.truncate(n);
+        t.wrenches.truncate(n);
+        t
+    }
+
     /// The region with number `id` (1-based).
     pub fn region(&self, id: usize) -> Option<&Region> {
         id.checked_sub(1).and_then(|i| self.regions.get(i))

@@ -57,6 +57,10 @@ pub struct Table1Args {
     /// Tasks planned in parallel.
     #[arg(long, default_value_t = 2)]
     workers: usize,
+    /// Plan in stages of this many segments (0: the whole motion at once; default: the base
+    /// scenario's `[planner.mcts] stage_segments`).
+    #[arg(long)]
+    stage_segments: Option<usize>,
     /// Markdown report to write (the runs go beside it as .jsonl).
     #[arg(long, default_value = "reports/table1.md")]
     out: PathBuf,
@@ -72,6 +76,7 @@ impl Table1Args {
                 tasks: self.tasks,
                 budget: self.budget,
                 workers: self.workers,
+                stage_segments: self.stage_segments,
                 ..Table1Settings::default()
             },
             out: self.out,

@@ -5,10 +5,11 @@ use super::{
     CommandError, SearchOptions, guide, record_plan, scenario_paths, write_file, write_plan,
 };
 use crate::inspect::InspectReport;
-use crate::plan::mcts::{EvaluatedSequence, SearchOutcome, SearchStatus, plan};
+use crate::plan::mcts::{EvaluatedSequence, SearchOutcome, SearchStatus};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::score::score_sequence;
 use crate::plan::sequence::ContactSequence;
+use crate::plan::stages::plan;
 use crate::scenario::{GoalTask, Judgement, Loaded, MotionSearch, Scenario};
 use serde::Serialize;
 use std::fmt;

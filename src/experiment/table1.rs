@@ -7,9 +7,10 @@ use crate::learn::LearnError;
 use crate::learn::tasks::{SC_ONLY, TEST_SEED_BASE, composite_task};
 use crate::motion::Primitive;
 use crate::plan::Problem;
-use crate::plan::mcts::{MctsSettings, plan};
+use crate::plan::mcts::MctsSettings;
 use crate::plan::modes::ModeRules;
 use crate::plan::policy::PolicyValue;
+use crate::plan::stages::plan;
 use crate::pool;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -30,6 +31,9 @@ pub struct Table1Settings {
     pub budget: usize,
     /// Tasks planned in parallel (each search itself runs one evaluation at a time).
     pub workers: usize,
+    /// Segments per stage of a staged search (`[planner.mcts] stage_segments`); `None`: the
+    /// base scenario's.
+    pub stage_segments: Option<usize>,
 }
 
 impl Default for Table1Settings {
@@ -41,6 +45,7 @@ impl Default for Table1Settings {
             tasks: 20,
             budget: 50,
             workers: 2,
+            stage_segments: None,
         }
     }
 }
@@ -194,11 +199,13 @@ fn plan_test_task(
     task: &TestTask,
 ) -> Vec<Table1Run> {
     let problem = &task.problem;
+    let base = &problem.settings().mcts;
     let mcts = MctsSettings {
         budget: settings.budget,
         seed: 0,
         threads: 1,
-        ..problem.settings().mcts.clone()
+        stage_segments: settings.stage_segments.unwrap_or(base.stage_segments),
+        ..base.clone()
     };
     guides
         .iter()

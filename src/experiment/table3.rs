@@ -3,8 +3,9 @@
 
 use super::{Constraints, Run};
 use crate::plan::Problem;
-use crate::plan::mcts::{MctsSettings, plan};
+use crate::plan::mcts::MctsSettings;
 use crate::plan::policy::PolicyValue;
+use crate::plan::stages::plan;
 
 /// Plans `problem` under `constraints` with seeds 0..seeds.
 pub fn run_seeds(

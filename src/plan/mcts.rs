@@ -41,6 +41,11 @@ pub struct MctsSettings {
     pub goal_horizon: usize,
     /// Visits added along a selected path until its value is backed up (default 1).
     pub virtual_loss: f64,
+    /// Segments of the motion per stage of a staged search (default 0: the whole motion at
+    /// once, as the paper searches). With k > 0 the search plans the first k segments, then
+    /// the next k below the plan it found, and so on, backtracking into the stage before when
+    /// one has no feasible plan (`plan::stages`).
+    pub stage_segments: usize,
     /// Nodes a rollout may visit while backtracking out of dead ends (default 10000).
     pub rollout_node_limit: usize,
     /// The first this many rollouts of a search take the likeliest action at every step (ties
@@ -60,6 +65,7 @@ impl Default for MctsSettings {
             threads: 1,
             goal_horizon: 48,
             virtual_loss: 1.0,
+            stage_segments: 0,
             rollout_node_limit: 10_000,
             greedy_rollouts: 1,
         }
@@ -264,9 +270,16 @@ enum Job {
     },
 }
 
-/// The search over one task.
+/// The search over one task, or over one stage of it: the planning steps from the end of a
+/// fixed prefix of modes to a horizon, evaluated on the task cut at the horizon.
 pub struct Search<'a> {
     problem: &'a Problem,
+    /// The task cut at the horizon, when the horizon is not the task's end.
+    stage: Option<Problem>,
+    /// Modes fixed before the root.
+    prefix: Vec<Mode>,
+    /// Planning steps of a complete sequence.
+    horizon: usize,
     policy: &'a dyn PolicyValue,
     settings: MctsSettings,
     rules: ModeRules,
@@ -300,21 +313,43 @@ impl<'a> Search<'a> {
     /// Prepares a search: the problem's reachability table (solved on the problem's first
     /// search, every IK query once, then kept) and the rules.
     pub fn new(problem: &'a Problem, policy: &'a dyn PolicyValue, settings: MctsSettings) -> Self {
+        Self::stage(problem, policy, settings, Vec::new(), usize::MAX)
+    }
+
+    /// A search of the modes after `prefix` up to planning step `horizon` (at most the task's
+    /// end), each sequence evaluated on the task cut there and accepted only if it extends to
+    /// a complete legal sequence of the whole task. The guide sees the whole task.
+    pub fn stage(
+        problem: &'a Problem,
+        policy: &'a dyn PolicyValue,
+        settings: MctsSettings,
+        prefix: Vec<Mode>,
+        horizon: usize,
+    ) -> Self {
         let t0 = Instant::now();
         let rules = ModeRules::new(&problem.task, problem.reachability());
         let ik_time = t0.elapsed().as_secs_f64();
         let depth = rules.depth();
+        let horizon = horizon.min(depth);
+        let root_depth = prefix.len();
+        let stage = (horizon < depth).then(|| {
+            let steps = horizon * problem.task.trajectory.timing.mode_steps;
+            Problem::new(problem.task.prefix(steps), problem.settings().clone())
+        });
         Self {
             problem,
+            stage,
+            horizon,
             policy,
             rng: ChaCha8Rng::seed_from_u64(settings.seed),
             exploration: Exploration::Greedy,
             settings,
             rules,
+            prefix,
             nodes: vec![Node {
                 parent: None,
                 action: usize::MAX,
-                depth: 0,
+                depth: root_depth,
                 prior: 1.0,
                 visits: 0.0,
                 value_sum: 0.0,
@@ -358,7 +393,7 @@ impl<'a> Search<'a> {
             node = p;
         }
         out.reverse();
-        out
+        [self.prefix.as_slice(), &out].concat()
     }
 
     /// The child with the best PUCT score among those not exhausted; ties broken at random.
@@ -419,7 +454,7 @@ impl<'a> Search<'a> {
                 return None;
             }
             self.nodes[node].visits += self.settings.virtual_loss;
-            if !self.nodes[node].expanded || self.nodes[node].depth == self.rules.depth() {
+            if !self.nodes[node].expanded || self.nodes[node].depth == self.horizon {
                 return Some(node);
             }
             match self.best_child(node) {
@@ -531,7 +566,10 @@ impl<'a> Search<'a> {
         fallback: &mut Option<Vec<Mode>>,
     ) -> Option<Vec<Mode>> {
         *visited += 1;
-        if chosen.len() == self.rules.depth() {
+        if chosen.len() == self.horizon {
+            if !self.completes(&chosen) {
+                return None;
+            }
             if self.memo.contains_key(&chosen) || self.pending.contains(&chosen) {
                 fallback.get_or_insert(chosen);
                 return None;
@@ -590,9 +628,12 @@ impl<'a> Search<'a> {
     /// What the selected leaf needs: a value known now, or an evaluation.
     fn prepare(&mut self, leaf: usize) -> Job {
         let chosen = self.modes_of(leaf);
-        if self.nodes[leaf].depth == self.rules.depth() {
+        if self.nodes[leaf].depth == self.horizon {
             self.nodes[leaf].expanded = true;
             self.mark_exhausted(leaf);
+            if !self.completes(&chosen) {
+                return Job::Known(0.0);
+            }
             return self.job_for(chosen, 0.0);
         }
         let Some(value) = self.expand(leaf) else {
@@ -624,6 +665,11 @@ impl<'a> Search<'a> {
             sequence: ContactSequence { modes: sequence },
             floor,
         }
+    }
+
+    /// Whether a sequence up to the horizon extends to the whole task (always, at its end).
+    fn completes(&self, chosen: &[Mode]) -> bool {
+        self.stage.is_none() || self.rules.completes(chosen)
     }
 
     /// Adds `value` along the path from `leaf` and removes its virtual loss.
@@ -732,31 +778,26 @@ impl<'a> Search<'a> {
         } else {
             self.end.unwrap_or(SearchStatus::BudgetExhausted)
         };
-        let mut stats = self.stats.clone();
-        stats.nodes = self.nodes.len();
-        stats.legal_actions_by_depth = self
-            .legal_sums
-            .iter()
-            .map(|&(s, n)| if n > 0 { s / n as f64 } else { 0.0 })
-            .collect();
-        let (sum, count) = self
-            .legal_sums
-            .iter()
-            .fold((0.0, 0), |(s, c), &(a, b)| (s + a, c + b));
-        stats.legal_actions_mean = if count > 0 { sum / count as f64 } else { 0.0 };
-        let total = self.run_time + self.ik_time;
-        SearchOutcome {
-            status,
-            evaluations: self.evaluated.len(),
-            plan: self.first_feasible.clone().or_else(|| self.best.clone()),
-            times: SearchTimes {
-                total,
-                ik: self.ik_time,
-                evaluation: self.eval_time,
-                search: total - self.ik_time - self.eval_time,
-            },
-            stats,
-            evaluated: self.evaluated.clone(),
+        let plan = self.first_feasible.clone().or_else(|| self.best.clone());
+        merged_outcome(&[self], status, plan)
+    }
+
+    /// The evaluated plan with the smallest D so far.
+    pub fn best_plan(&self) -> Option<&ContactPlan> {
+        self.best.as_ref()
+    }
+
+    /// Evaluations so far.
+    pub fn evaluations(&self) -> usize {
+        self.evaluated.len()
+    }
+
+    /// Lets the search run to `budget` evaluations in all (a staged search shares one budget
+    /// among its stages' searches).
+    pub fn allow(&mut self, budget: usize) {
+        self.settings.budget = budget;
+        if self.end == Some(SearchStatus::BudgetExhausted) && self.evaluated.len() < budget {
+            self.end = None;
         }
     }
 
@@ -791,7 +832,7 @@ impl<'a> Search<'a> {
                 Job::Known(_) | Job::Pending { .. } => None,
             })
             .collect();
-        let problem = self.problem;
+        let problem = self.stage.as_ref().unwrap_or(self.problem);
         let run = |s: &&ContactSequence| {
             score_sequence(problem, s).expect("legal sequences fit the task")
         };
@@ -799,7 +840,50 @@ impl<'a> Search<'a> {
     }
 }
 
-/// Plans a problem: PVMCTS with `policy` and the search `settings`.
-pub fn plan(problem: &Problem, policy: &dyn PolicyValue, settings: &MctsSettings) -> SearchOutcome {
-    Search::new(problem, policy, settings.clone()).run()
+/// The outcome of searches of one task (one, or the stages of a staged search) with the given
+/// status and plan: their evaluations in order, times and tree statistics together.
+pub fn merged_outcome(
+    searches: &[&Search],
+    status: SearchStatus,
+    plan: Option<ContactPlan>,
+) -> SearchOutcome {
+    let mut stats = SearchStats::default();
+    let mut times = SearchTimes::default();
+    let mut evaluated = Vec::new();
+    let depth = searches
+        .iter()
+        .map(|s| s.legal_sums.len())
+        .max()
+        .unwrap_or(0);
+    let mut sums = vec![(0.0, 0); depth];
+    for s in searches {
+        stats.nodes += s.nodes.len();
+        stats.expanded += s.stats.expanded;
+        stats.dead_ends += s.stats.dead_ends;
+        stats.memo_hits += s.stats.memo_hits;
+        stats.legal_actions_max = stats.legal_actions_max.max(s.stats.legal_actions_max);
+        for (sum, &(a, b)) in sums.iter_mut().zip(&s.legal_sums) {
+            sum.0 += a;
+            sum.1 += b;
+        }
+        times.ik += s.ik_time;
+        times.total += s.run_time + s.ik_time;
+        times.evaluation += s.eval_time;
+        evaluated.extend(s.evaluated.iter().cloned());
+    }
+    times.search = times.total - times.ik - times.evaluation;
+    stats.legal_actions_by_depth = sums
+        .iter()
+        .map(|&(s, n)| if n > 0 { s / n as f64 } else { 0.0 })
+        .collect();
+    let (sum, count) = sums.iter().fold((0.0, 0), |(s, c), &(a, b)| (s + a, c + b));
+    stats.legal_actions_mean = if count > 0 { sum / count as f64 } else { 0.0 };
+    SearchOutcome {
+        status,
+        evaluations: evaluated.len(),
+        plan,
+        times,
+        stats,
+        evaluated,
+    }
 }

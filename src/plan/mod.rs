@@ -11,6 +11,7 @@ pub mod roll;
 pub mod score;
 pub mod sequence;
 pub mod squeeze;
+pub mod stages;
 
 use crate::settings::{Invalid, at_least_one, positive, within};
 use crate::world::IkSettings;

@@ -138,26 +138,40 @@ impl ModeRules {
     /// reached at each planning step, and the first step where that set is empty, with
     /// whether any mode passed that step's own rules (none when a complete sequence exists).
     pub fn dead_end(&self) -> Option<DeadEnd> {
-        let all = 0..self.modes.len();
-        let mut live: Vec<usize> = Vec::new();
-        for n in 0..self.depth() {
-            let allowed: Vec<usize> = all.clone().filter(|&a| self.allowed[n][a]).collect();
-            live = match n {
-                0 => allowed.clone(),
-                _ => allowed
-                    .iter()
-                    .copied()
-                    .filter(|&a| {
-                        live.iter()
+        let step = self.first_dead_step(0, Vec::new())?;
+        Some(DeadEnd {
+            step,
+            any_allowed: self.allowed[step].iter().any(|&a| a),
+        })
+    }
+
+    /// Whether the modes chosen so far extend to a complete legal sequence (the forward pass
+    /// of [`ModeRules::dead_end`] from the last of them).
+    pub fn completes(&self, chosen: &[Mode]) -> bool {
+        let Some(last) = chosen.last() else {
+            return self.first_dead_step(0, Vec::new()).is_none();
+        };
+        match self.modes.iter().position(|m| m == last) {
+            Some(a) => self.first_dead_step(chosen.len(), vec![a]).is_none(),
+            None => false,
+        }
+    }
+
+    /// The forward pass from planning step `from`, with `live` the modes possible at step
+    /// `from` − 1 (at step 0 every allowed mode is possible): the first step where no mode is.
+    fn first_dead_step(&self, from: usize, mut live: Vec<usize>) -> Option<usize> {
+        for n in from..self.depth() {
+            live = (0..self.modes.len())
+                .filter(|&a| self.allowed[n][a])
+                .filter(|&a| {
+                    n == 0
+                        || live
+                            .iter()
                             .any(|&p| self.transition_allowed(&self.modes[p], &self.modes[a], n))
-                    })
-                    .collect(),
-            };
+                })
+                .collect();
             if live.is_empty() {
-                return Some(DeadEnd {
-                    step: n,
-                    any_allowed: !allowed.is_empty(),
-                });
+                return Some(n);
             }
         }
         None

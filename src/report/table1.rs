@@ -110,14 +110,22 @@ fn method(settings: &Table1Settings) -> String {
          composite wanders where the fingers reach no region for some mode, is passed over and \
          counted in the last column), each planned once by the untrained search (uniform prior, value 0) and \
          once by the learned one, budget {}, search seed 0, one evaluation at a time, {} tasks \
-         in parallel, the other search settings the base scenario's (by default the first \
-         rollout of a search takes the likeliest mode at every step, later ones draw from the \
-         prior). Success: a feasible sequence (D ≤ 0.03) within the budget. Errors are the \
+         in parallel, {}, the other search settings the base scenario's (by default the \
+         first rollout of a search takes the likeliest mode at every step, later ones draw \
+         from the prior). Success: a feasible sequence (D ≤ 0.03) within the budget. Errors are the \
          plan's integrated final pose error (SPEC §3), averaged over successful runs as in the \
          paper. Times exclude the reachability IK, solved once per task before both searches \
          (its mean is given per length). Paper figures: its Table I (Python, the authors' \
          machine); it has no T = 288 or 384.\n",
-        settings.tasks, TEST_SEED_BASE, settings.budget, settings.workers
+        settings.tasks,
+        TEST_SEED_BASE,
+        settings.budget,
+        settings.workers,
+        match settings.stage_segments {
+            Some(0) => "the whole motion searched at once".to_string(),
+            Some(k) => format!("searched in stages of {k} segments (`--stage-segments {k}`)"),
+            None => "staged as the base scenario says".to_string(),
+        }
     )
 }
 

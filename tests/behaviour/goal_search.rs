@@ -5,8 +5,9 @@
 
 use crate::common;
 
-use dexplan::plan::mcts::{SearchStatus, plan};
+use dexplan::plan::mcts::SearchStatus;
 use dexplan::plan::policy::Uniform;
+use dexplan::plan::stages::plan;
 use dexplan::scenario::{GoalTask, Judgement, Loaded, Scenario};
 use dexplan::sim::Backend;
 use dexplan::suite::run_path;

@@ -37,4 +37,5 @@ mod same_seed_same_output;
 mod scenario_errors;
 mod sim_backends;
 mod sim_cli;
+mod staged_search;
 mod suite_resume;

@@ -5,9 +5,10 @@
 use crate::common;
 
 use dexplan::plan::Problem;
-use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchOutcome, SearchStatus, plan, puct_best};
+use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchOutcome, SearchStatus, puct_best};
 use dexplan::plan::modes::{Mode, ModeRules};
 use dexplan::plan::policy::{Guidance, PolicyInput, PolicyValue, Uniform};
+use dexplan::plan::stages::plan;
 use dexplan::scenario::Scenario;
 use std::collections::HashSet;
 
