@@ -4,7 +4,9 @@
 //! up to its own end, so the last stage's plans are plans of the whole motion. A stage without
 //! a feasible plan sends the search back to the stage before, for its next feasible plan. All
 //! stages share one evaluation budget. With k = 0 (or k at least the number of segments) it is
-//! the one search of the whole motion.
+//! the one search of the whole motion. It is a heuristic: a prefix whose own motion ends off its
+//! goal is never extended, though the whole motion might have recovered, so its
+//! `NoLegalSequence` means that every stage's candidates were tried, not every sequence.
 
 use crate::plan::Problem;
 use crate::plan::mcts::{MctsSettings, Search, SearchOutcome, SearchStatus, merged_outcome};
