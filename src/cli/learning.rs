@@ -108,6 +108,9 @@ pub struct TrainArgs {
     /// position and heading).
     #[arg(long, value_enum, default_value_t = GoalEncoding::World)]
     goal_encoding: GoalEncoding,
+    /// The recurrent layer reads only the last this many modes chosen (0: every one).
+    #[arg(long, default_value_t = 0)]
+    history: usize,
     /// Adam step size.
     #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
     learning_rate: f64,
@@ -131,6 +134,7 @@ impl TrainArgs {
                 batch: self.batch,
                 length_batches: self.length_batches,
                 goal_encoding: self.goal_encoding,
+                history: self.history,
                 learning_rate: self.learning_rate,
                 gate_precision: self.gate_precision,
                 ..TrainSettings::default()

@@ -61,6 +61,9 @@ pub struct Table1Args {
     /// scenario's `[planner.mcts] stage_segments`).
     #[arg(long)]
     stage_segments: Option<usize>,
+    /// Plan with the learned search only (the untrained rows do not read the model).
+    #[arg(long)]
+    learned_only: bool,
     /// Markdown report to write (the runs go beside it as .jsonl).
     #[arg(long, default_value = "reports/table1.md")]
     out: PathBuf,
@@ -70,6 +73,7 @@ impl Table1Args {
     pub fn run(self) -> anyhow::Result<ExitCode> {
         let command = Table1Command {
             model: self.model,
+            learned_only: self.learned_only,
             settings: Table1Settings {
                 segments: self.segments,
                 primitives: self.primitives,

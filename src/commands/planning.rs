@@ -407,11 +407,12 @@ impl fmt::Display for PlanReport {
         let s = &o.stats;
         writeln!(
             f,
-            "  tree: {} nodes, {} expanded, {} dead ends, {} memo hits; legal actions per node {:.1} on average, {} at most",
+            "  tree: {} nodes, {} expanded, {} dead ends, {} memo hits, {} pruned by failed mode tests; legal actions per node {:.1} on average, {} at most",
             s.nodes,
             s.expanded,
             s.dead_ends,
             s.memo_hits,
+            s.pruned,
             s.legal_actions_mean,
             s.legal_actions_max
         )?;

@@ -109,6 +109,9 @@ pub fn table3_command(
 pub struct Table1Command {
     /// The model of the learned search.
     pub model: PathBuf,
+    /// Plan with the learned search alone (the untrained runs do not read the model: an
+    /// earlier report's stand).
+    pub learned_only: bool,
     /// What to run.
     pub settings: Table1Settings,
     /// The Markdown report (the runs go beside it as `.jsonl`).
@@ -165,16 +168,18 @@ pub fn table1_command(
     let started = Instant::now();
     let probe = composite_task(&c.settings.scenario, &c.settings.primitives, 1, 0)?;
     let learned = load_guide(&c.model, &[&probe])?;
-    let guides = [
-        NamedGuide {
-            name: "untrained",
-            guide: &Uniform,
-        },
-        NamedGuide {
-            name: "trained",
-            guide: &learned,
-        },
-    ];
+    let untrained = NamedGuide {
+        name: "untrained",
+        guide: &Uniform,
+    };
+    let trained = NamedGuide {
+        name: "trained",
+        guide: &learned,
+    };
+    let guides = match c.learned_only {
+        true => vec![trained],
+        false => vec![untrained, trained],
+    };
     let sets = test_tasks(&c.settings)?;
     for set in &sets {
         each(&Table1Event::Tasks(set));

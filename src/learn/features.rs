@@ -30,6 +30,15 @@ pub fn goal_features(goal: &[Isometry3<f64>; 2]) -> [f64; GOAL_FEATURES] {
     out
 }
 
+/// The last `history` of the modes chosen so far (all of them when `history` is 0): what a
+/// model's recurrent layer reads of a state ([`super::records::TrainSettings::history`]).
+pub fn recent(modes: &[u8], history: usize) -> &[u8] {
+    match history {
+        0 => modes,
+        h => &modes[modes.len().saturating_sub(h)..],
+    }
+}
+
 /// How a model reads the goal features.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -177,6 +186,15 @@ mod tests {
         let half = 30f64.to_radians();
         assert!((c[4] + half.sin()).abs() < 1e-12 && (c[5] + half.cos()).abs() < 1e-12);
         assert_eq!(GoalEncoding::World.encode(&a), a);
+    }
+
+    #[test]
+    fn the_history_window_keeps_the_last_modes() {
+        let modes = [3, 1, 4, 1, 5];
+        assert_eq!(recent(&modes, 0), &modes);
+        assert_eq!(recent(&modes, 2), &[1, 5]);
+        assert_eq!(recent(&modes, 9), &modes);
+        assert!(recent(&[], 3).is_empty());
     }
 
     #[test]

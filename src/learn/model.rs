@@ -6,7 +6,7 @@
 //! prior is masked to the legal actions and renormalised.
 
 use super::error::{LearnError, ModelFault};
-use super::features::{ActionSpace, GOAL_FEATURES, goal_features};
+use super::features::{ActionSpace, GOAL_FEATURES, goal_features, recent};
 use super::infer::{Compiled, sigmoid};
 use super::net::{Batch, Net, NetKind, Normalization, StateView, StoredTensor};
 use super::records::{DataSummary, FitReport, TrainSettings};
@@ -377,7 +377,7 @@ impl PolicyValue for Learned {
         let legal: Vec<u8> = legal.iter().map(|&a| a as u8).collect();
         let goal = goal_features(&input.goal);
         let state = StateView {
-            modes: &modes,
+            modes: recent(&modes, self.model.info.training.history),
             goal: &goal,
             legal: &legal,
         };

@@ -121,6 +121,11 @@ pub struct TrainSettings {
     /// How the networks read the goal (default: in the world, as the paper).
     #[serde(skip_serializing_if = "GoalEncoding::is_world")]
     pub goal_encoding: GoalEncoding,
+    /// The recurrent layer reads only the last this many modes chosen (default 0: every one).
+    /// A model trained on short motions then reads a state deep in a long one as it read the
+    /// states it was trained on, not as a history longer than any it has seen.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub history: usize,
     /// Adam step size (default 1e-3).
     pub learning_rate: f64,
     /// Fraction of the tasks held out for validation (default 0.1).
@@ -146,6 +151,7 @@ impl Default for TrainSettings {
             batch: 128,
             length_batches: false,
             goal_encoding: GoalEncoding::World,
+            history: 0,
             learning_rate: 1e-3,
             validation: 0.1,
             patience: 20,

@@ -6,7 +6,7 @@
 
 use super::data::{Dataset, Sample, TaskRecord};
 use super::error::{DataFault, LearnError};
-use super::features::ActionSpace;
+use super::features::{ActionSpace, recent};
 use super::infer::sigmoid;
 use super::model::{Model, ModelInfo};
 use super::net::{Batch, Net, NetKind, Normalization, StateView};
@@ -320,7 +320,7 @@ impl Fit<'_> {
         let mut batches = Vec::new();
         for window in order.chunks(size * LENGTH_WINDOW) {
             let mut w = window.to_vec();
-            w.sort_by_key(|&i| fit_set[i].modes.len());
+            w.sort_by_key(|&i| recent(&fit_set[i].modes, self.settings.history).len());
             batches.extend(w.chunks(size).map(<[usize]>::to_vec));
         }
         batches.shuffle(rng);
@@ -384,7 +384,7 @@ impl Fit<'_> {
         let views: Vec<StateView> = rows
             .iter()
             .map(|s| StateView {
-                modes: &s.modes,
+                modes: recent(&s.modes, self.settings.history),
                 goal: &s.goal,
                 legal: &s.legal,
             })

@@ -8,11 +8,11 @@
 //! sequential search.
 
 use crate::plan::Problem;
-use crate::plan::admm::AdmmStatus;
+use crate::plan::admm::{AdmmStatus, Memory};
 use crate::plan::modes::{Mode, ModeRules};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, intermediate_goal};
-use crate::plan::score::score_sequence;
+use crate::plan::score::score_with_memory;
 use crate::plan::sequence::ContactSequence;
 use crate::pool;
 use crate::settings::{Invalid, at_least_one, non_negative};
@@ -54,6 +54,13 @@ pub struct MctsSettings {
     /// that differ early, which only drawn rollouts give (measured in the README's Table I
     /// section). With the untrained search's uniform prior both draw uniformly.
     pub greedy_rollouts: usize,
+    /// Leave out every mode that failed one of the ADMM's per-mode tests (forces that meet the
+    /// constraints exist; the regions can give the torque the motion needs) in one of this
+    /// search's evaluations, at that planning step, from then on (default true): no sequence
+    /// through it can be feasible, whatever its other modes. Off, such sequences are still
+    /// evaluated (the ADMM rejects them at once) and each counts in the budget, as the paper's
+    /// search does.
+    pub prune_failed_modes: bool,
 }
 
 impl Default for MctsSettings {
@@ -68,6 +75,7 @@ impl Default for MctsSettings {
             stage_segments: 0,
             rollout_node_limit: 10_000,
             greedy_rollouts: 1,
+            prune_failed_modes: true,
         }
     }
 }
@@ -121,7 +129,9 @@ pub enum SearchStatus {
     Found,
     /// The evaluation budget ran out first.
     BudgetExhausted,
-    /// Every legal sequence was evaluated (or none exists) and none is feasible.
+    /// No legal sequence is left to evaluate and none evaluated is feasible: each was
+    /// evaluated, or goes through a mode that failed a per-mode test of the ADMM (so none
+    /// could be feasible; `stats.pruned` counts those), or none exists.
     NoLegalSequence,
 }
 
@@ -149,6 +159,10 @@ pub struct SearchStats {
     pub dead_ends: usize,
     /// Rollout or terminal sequences answered from the memo.
     pub memo_hits: usize,
+    /// Legal actions left out, and leaves closed, because a mode on them had failed a
+    /// per-mode test of the ADMM (no sequence through it can be feasible).
+    #[serde(default)]
+    pub pruned: usize,
     /// Mean number of legal actions of the expanded nodes.
     pub legal_actions_mean: f64,
     /// Largest number of legal actions of a node.
@@ -283,6 +297,10 @@ pub struct Search<'a> {
     policy: &'a dyn PolicyValue,
     settings: MctsSettings,
     rules: ModeRules,
+    /// What this search's evaluations taught the ADMM: above all the modes that fail its
+    /// per-mode tests, which the search then never chooses again at their planning step.
+    /// The search's own, so what it chooses depends on its own evaluations alone.
+    memory: Memory,
     nodes: Vec<Node>,
     memo: HashMap<Vec<Mode>, f64>,
     /// Sequences sent for evaluation in the current round.
@@ -345,6 +363,7 @@ impl<'a> Search<'a> {
             exploration: Exploration::Greedy,
             settings,
             rules,
+            memory: Memory::default(),
             prefix,
             nodes: vec![Node {
                 parent: None,
@@ -383,6 +402,20 @@ impl<'a> Search<'a> {
     /// The mode-rules of the task (legal actions).
     pub fn rules(&self) -> &ModeRules {
         &self.rules
+    }
+
+    /// The legal actions after `chosen` ([`ModeRules::legal`]) but those whose mode failed a
+    /// per-mode test of this search's ADMM runs at this planning step: no sequence through
+    /// them can be feasible.
+    fn legal(&mut self, chosen: &[Mode]) -> Vec<usize> {
+        let mut legal = self.rules.legal(chosen);
+        if !self.settings.prune_failed_modes {
+            return legal;
+        }
+        let (verdicts, before) = (&self.memory.modes, legal.len());
+        legal.retain(|&a| !verdicts.fails(chosen.len(), &self.rules.modes[a]));
+        self.stats.pruned += before - legal.len();
+        legal
     }
 
     /// The modes on the path from the root to `node`.
@@ -515,7 +548,7 @@ impl<'a> Search<'a> {
     /// Expands a non-terminal leaf; returns the network value, or `None` at a dead end.
     fn expand(&mut self, node: usize) -> Option<f64> {
         let chosen = self.modes_of(node);
-        let legal = self.rules.legal(&chosen);
+        let legal = self.legal(&chosen);
         self.nodes[node].expanded = true;
         self.stats.expanded += 1;
         let depth = self.nodes[node].depth;
@@ -579,7 +612,7 @@ impl<'a> Search<'a> {
         if *visited > self.settings.rollout_node_limit {
             return None;
         }
-        let mut legal = self.rules.legal(&chosen);
+        let mut legal = self.legal(&chosen);
         if legal.is_empty() {
             return None;
         }
@@ -628,6 +661,13 @@ impl<'a> Search<'a> {
     /// What the selected leaf needs: a value known now, or an evaluation.
     fn prepare(&mut self, leaf: usize) -> Job {
         let chosen = self.modes_of(leaf);
+        if self.settings.prune_failed_modes && self.memory.modes.any_fails(&chosen) {
+            // A mode on the path failed a per-mode test after this node was made.
+            self.stats.pruned += 1;
+            self.nodes[leaf].expanded = true;
+            self.mark_exhausted(leaf);
+            return Job::Known(0.0);
+        }
         if self.nodes[leaf].depth == self.horizon {
             self.nodes[leaf].expanded = true;
             self.mark_exhausted(leaf);
@@ -834,7 +874,7 @@ impl<'a> Search<'a> {
             .collect();
         let problem = self.stage.as_ref().unwrap_or(self.problem);
         let run = |s: &&ContactSequence| {
-            score_sequence(problem, s).expect("legal sequences fit the task")
+            score_with_memory(problem, s, &self.memory).expect("legal sequences fit the task")
         };
         pool::map(&sequences, sequences.len(), run, |_, _| ())
     }
@@ -861,6 +901,7 @@ pub fn merged_outcome(
         stats.expanded += s.stats.expanded;
         stats.dead_ends += s.stats.dead_ends;
         stats.memo_hits += s.stats.memo_hits;
+        stats.pruned += s.stats.pruned;
         stats.legal_actions_max = stats.legal_actions_max.max(s.stats.legal_actions_max);
         for (sum, &(a, b)) in sums.iter_mut().zip(&s.legal_sums) {
             sum.0 += a;

@@ -4,7 +4,7 @@
 use crate::dynamics::{PoseError, integrate};
 use crate::motion::Wrench;
 use crate::plan::Problem;
-use crate::plan::admm::{self, AdmmSolution, AdmmStatus};
+use crate::plan::admm::{self, AdmmSolution, AdmmStatus, Memory};
 use crate::plan::plan_file::{
     ContactPlan, PLAN_FORMAT, PlanDesired, PlanEvaluation, PlanFinger, PlanGround, PlanObject,
     PlanRegion, PlanResidual, PlanStep, quat, v3,
@@ -71,19 +71,22 @@ pub fn score_sequence(
     problem: &Problem,
     seq: &ContactSequence,
 ) -> Result<ContactPlan, SequenceError> {
+    score_with_memory(problem, seq, problem.admm_memory())
+}
+
+/// [`score_sequence`] with the ADMM reading and adding to `memory` (one belonging to this
+/// problem) instead of the problem's own: the same plan, as fast as what `memory` knows.
+pub fn score_with_memory(
+    problem: &Problem,
+    seq: &ContactSequence,
+    memory: &Memory,
+) -> Result<ContactPlan, SequenceError> {
     let task = &problem.task;
     let settings = problem.settings();
     seq.check(task)?;
     let started = Instant::now();
     let allowance = settings.score.angle_allowance();
-    let sol = admm::solve(
-        task,
-        seq,
-        &settings.admm,
-        None,
-        problem.admm_memory(),
-        allowance,
-    );
+    let sol = admm::solve(task, seq, &settings.admm, None, memory, allowance);
     let admm_time_s = started.elapsed().as_secs_f64();
     let solved = has_solution(sol.status, settings.score.require_balance);
     let mut applied = applied_wrenches(task, seq, &sol);

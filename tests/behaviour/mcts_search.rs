@@ -1,13 +1,17 @@
-//! The search: PUCT on a toy tree, the memo (no sequence evaluated twice), seeded
-//! reproducibility, parallel rounds, greedy first rollouts, and clear statuses when nothing
-//! is feasible.
+//! The search: PUCT on a toy tree, the memo (no sequence evaluated twice), pruning by the
+//! ADMM's failed mode tests, seeded reproducibility, parallel rounds, greedy first rollouts,
+//! and clear statuses when nothing is feasible.
 
 use crate::common;
 
 use dexplan::plan::Problem;
-use dexplan::plan::mcts::{ChildStats, MctsSettings, SearchOutcome, SearchStatus, puct_best};
+use dexplan::plan::mcts::{
+    ChildStats, MctsSettings, Search, SearchOutcome, SearchStatus, puct_best,
+};
 use dexplan::plan::modes::{Mode, ModeRules};
 use dexplan::plan::policy::{Guidance, PolicyInput, PolicyValue, Uniform};
+use dexplan::plan::score::score_sequence;
+use dexplan::plan::sequence::ContactSequence;
 use dexplan::plan::stages::plan;
 use dexplan::scenario::Scenario;
 use std::collections::HashSet;
@@ -79,6 +83,7 @@ fn the_memo_evaluates_every_legal_sequence_exactly_once() {
     assert!(all.len() > 5 && all.len() < 200, "{} sequences", all.len());
     let settings = MctsSettings {
         budget: 1000,
+        prune_failed_modes: false,
         ..MctsSettings::default()
     };
     let o = plan(&task, &Uniform, &settings);
@@ -99,12 +104,45 @@ fn the_memo_evaluates_every_legal_sequence_exactly_once() {
 }
 
 #[test]
+fn modes_that_failed_a_test_end_a_hopeless_search_early_and_soundly() {
+    let task = hopeless_slide();
+    let rules = ModeRules::new(&task.task, task.reachability());
+    let mut all = Vec::new();
+    all_sequences(&rules, &mut Vec::new(), &mut all);
+    let settings = MctsSettings {
+        budget: 1000,
+        ..MctsSettings::default()
+    };
+    let o = plan(&task, &Uniform, &settings);
+    assert_eq!(o.status, SearchStatus::NoLegalSequence);
+    assert!(o.stats.pruned > 0);
+    assert!(
+        o.evaluations < all.len(),
+        "{} evaluations of {} legal sequences",
+        o.evaluations,
+        all.len()
+    );
+    // Every sequence the search left out is infeasible, scored from scratch on a problem whose
+    // ADMM has learnt nothing yet.
+    let evaluated: HashSet<&Vec<Mode>> = o.evaluated.iter().map(|e| &e.sequence.modes).collect();
+    for modes in all.iter().filter(|m| !evaluated.contains(m)) {
+        let fresh = hopeless_slide();
+        let seq = ContactSequence {
+            modes: modes.clone(),
+        };
+        let p = score_sequence(&fresh, &seq).unwrap();
+        assert!(!p.evaluation.feasible && p.evaluation.reward == 0.0);
+    }
+}
+
+#[test]
 fn the_budget_ends_a_hopeless_search() {
     let o = plan(
         &hopeless_slide(),
         &Uniform,
         &MctsSettings {
             budget: 4,
+            prune_failed_modes: false,
             ..MctsSettings::default()
         },
     );
@@ -271,5 +309,54 @@ fn the_first_rollout_takes_the_likeliest_action_at_every_step() {
     assert!(
         drawn >= 8,
         "only {drawn} of 16 drawn rollouts left the likeliest path"
+    );
+}
+
+#[test]
+fn pruning_by_failed_mode_tests_never_loses_a_feasible_sequence() {
+    // Every legal sequence of a pivot scored one by one, then a pruned search run to the end:
+    // it must find every feasible one of them.
+    let task = common::primitive("S");
+    let rules = ModeRules::new(&task.task, task.reachability());
+    let mut all = Vec::new();
+    all_sequences(&rules, &mut Vec::new(), &mut all);
+    assert!(all.len() < 2000, "{} sequences", all.len());
+    let feasible: HashSet<Vec<Mode>> = all
+        .iter()
+        .filter(|m| {
+            let seq = ContactSequence {
+                modes: (*m).clone(),
+            };
+            score_sequence(&task, &seq).unwrap().evaluation.feasible
+        })
+        .cloned()
+        .collect();
+    assert!(
+        !feasible.is_empty() && feasible.len() < all.len(),
+        "{} of {} feasible",
+        feasible.len(),
+        all.len()
+    );
+    let settings = MctsSettings {
+        budget: all.len(),
+        ..MctsSettings::default()
+    };
+    let fresh = common::primitive("S");
+    let mut search = Search::new(&fresh, &Uniform, settings);
+    while search.next_feasible().is_some() {}
+    let o = search.outcome();
+    assert!(o.stats.pruned > 0, "nothing was pruned");
+    let found: HashSet<Vec<Mode>> = o
+        .evaluated
+        .iter()
+        .filter(|e| e.feasible)
+        .map(|e| e.sequence.modes.clone())
+        .collect();
+    assert_eq!(
+        found,
+        feasible,
+        "{} of {} legal sequences evaluated",
+        o.evaluations,
+        all.len()
     );
 }

@@ -152,6 +152,7 @@ fn collection_and_training_repeat_exactly_and_the_model_guides_table1() {
 
     let table = Table1Command {
         model: dir.join("model-0.json"),
+        learned_only: false,
         settings: Table1Settings {
             scenario: common::repo(dexplan::learn::tasks::BASE_SCENARIO),
             segments: vec![1],

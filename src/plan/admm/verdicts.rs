@@ -2,6 +2,7 @@
 //! and test, whether the mode passed it. A mode that failed a test rejects every later sequence
 //! through it before any ADMM iteration (searches share most of their modes).
 
+use crate::plan::modes::Mode;
 use crate::plan::sequence::ContactSequence;
 use std::collections::HashMap;
 use std::sync::Mutex;
@@ -16,6 +17,13 @@ pub(crate) enum ModeTest {
 }
 
 type Key = (ModeTest, usize, Vec<usize>);
+
+/// Whether `known` holds a failed test of mode index `m` with `regions`.
+fn failed(known: &HashMap<Key, bool>, m: usize, regions: &[usize]) -> bool {
+    [ModeTest::Forces, ModeTest::Torque]
+        .into_iter()
+        .any(|test| known.get(&(test, m, regions.to_vec())) == Some(&false))
+}
 
 /// The verdicts of the modes tested so far. Valid for one task, one set of ADMM settings and
 /// one angle allowance: whoever changes any makes a new one.
@@ -41,13 +49,23 @@ impl ModeVerdicts {
 
     /// Whether some mode of `seq` is known to fail a test.
     pub(crate) fn known_infeasible(&self, seq: &ContactSequence) -> bool {
+        self.any_fails(&seq.modes)
+    }
+
+    /// Whether some mode of `modes` (the first modes of a sequence, mode k at index k) is
+    /// known to fail a test: no sequence that begins so can be feasible.
+    pub fn any_fails(&self, modes: &[Mode]) -> bool {
         let known = self.lock();
-        let failed = |m: usize, r: &Vec<usize>| {
-            [ModeTest::Forces, ModeTest::Torque]
-                .into_iter()
-                .any(|test| known.get(&(test, m, r.clone())) == Some(&false))
-        };
-        seq.modes.iter().enumerate().any(|(m, r)| failed(m, r))
+        modes
+            .iter()
+            .enumerate()
+            .any(|(m, regions)| failed(&known, m, regions))
+    }
+
+    /// Whether mode index `m` with `regions` is known to fail a test: no sequence with it
+    /// there can be feasible, whatever its other modes.
+    pub fn fails(&self, m: usize, regions: &[usize]) -> bool {
+        failed(&self.lock(), m, regions)
     }
 
     /// The verdict of `test` on mode `m` with `regions`, if known.
