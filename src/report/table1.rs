@@ -7,6 +7,7 @@ use super::table3::pair;
 use crate::experiment::table1::{Table1Run, Table1Settings, TestTasks};
 use crate::experiment::{Run, Summary};
 use crate::learn::tasks::{SC_ONLY, TEST_SEED_BASE};
+use crate::plan::mcts::SearchStatus;
 use crate::motion::Primitive;
 use plotters::style::RGBColor;
 use std::fmt::Write;
@@ -44,11 +45,11 @@ pub fn markdown(
     }
     let _ = writeln!(
         s,
-        "| T | guide | success | paper | evals avg / worst | paper | time avg / worst [s] | paper [s] | error avg [cm, °] | paper | error worst [cm, °] | paper | IK [s] | seeds passed over |"
+        "| T | guide | success | proved infeasible | paper | evals avg / worst | paper | time avg / worst [s] | paper [s] | error avg [cm, °] | paper | error worst [cm, °] | paper | IK [s] | seeds passed over |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let mut groups: Vec<(usize, String)> = Vec::new();
     for r in runs {
@@ -78,11 +79,16 @@ pub fn markdown(
                     .is_some_and(|x| x.problem.task.trajectory.len() == t)
             })
             .map_or(0, |set| set.skipped);
+        let proved = these
+            .iter()
+            .filter(|r| r.run.status == SearchStatus::NoLegalSequence)
+            .count();
         let cells = RowCells {
             t,
             model: &model,
             ik,
             skipped,
+            proved,
         };
         let p = paper
             .table1
@@ -112,7 +118,9 @@ fn method(settings: &Table1Settings) -> String {
          once by the learned one, budget {}, search seed 0, one evaluation at a time, {} tasks \
          in parallel, {}, the other search settings the base scenario's (by default the \
          first rollout of a search takes the likeliest mode at every step, later ones draw \
-         from the prior). Success: a feasible sequence (D ≤ 0.03) within the budget. Errors are the \
+         from the prior). Success: a feasible sequence (D ≤ 0.03) within the budget. Proved infeasible: the search \
+         ended with no legal sequence left, every one evaluated or through a mode that failed \
+         one of the ADMM's per-mode tests (no sequence through it can be feasible). Errors are the \
          plan's integrated final pose error (SPEC §3), averaged over successful runs as in the \
          paper. Times exclude the reachability IK, solved once per task before both searches \
          (its mean is given per length). Paper figures: its Table I (Python, the authors' \
@@ -181,17 +189,20 @@ struct RowCells<'a> {
     model: &'a str,
     ik: f64,
     skipped: usize,
+    /// Runs that ended with no sequence left that could be feasible.
+    proved: usize,
 }
 
 /// One length and guide's row.
 fn row(c: &RowCells, m: &Summary, p: Option<&Table1Row>) -> String {
     let na = || "–".to_string();
     format!(
-        "| {} | {} | {}/{} | {} | {:.2} / {} | {} | {:.2} / {:.2} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} | {:.2} | {} |",
+        "| {} | {} | {}/{} | {} | {} | {:.2} / {} | {} | {:.2} / {:.2} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} | {:.2} | {} |",
         c.t,
         c.model,
         m.success,
         m.runs,
+        c.proved,
         p.map_or_else(na, |p| format!("{}/20", p.success)),
         m.evals_avg,
         m.evals_worst,
