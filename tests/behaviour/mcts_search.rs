@@ -61,6 +61,14 @@ fn hopeless_slide() -> Problem {
         .problem
 }
 
+/// Every complete legal sequence of `problem`.
+fn legal_sequences(problem: &Problem) -> Vec<Vec<Mode>> {
+    let rules = ModeRules::new(&problem.task, problem.reachability());
+    let mut all = Vec::new();
+    all_sequences(&rules, &mut Vec::new(), &mut all);
+    all
+}
+
 /// Every complete legal sequence, by depth-first enumeration of the rules.
 fn all_sequences(rules: &ModeRules, prefix: &mut Vec<Mode>, out: &mut Vec<Vec<Mode>>) {
     if prefix.len() == rules.depth() {
@@ -77,9 +85,7 @@ fn all_sequences(rules: &ModeRules, prefix: &mut Vec<Mode>, out: &mut Vec<Vec<Mo
 #[test]
 fn the_memo_evaluates_every_legal_sequence_exactly_once() {
     let task = hopeless_slide();
-    let rules = ModeRules::new(&task.task, task.reachability());
-    let mut all = Vec::new();
-    all_sequences(&rules, &mut Vec::new(), &mut all);
+    let all = legal_sequences(&task);
     assert!(all.len() > 5 && all.len() < 200, "{} sequences", all.len());
     let settings = MctsSettings {
         budget: 1000,
@@ -106,9 +112,7 @@ fn the_memo_evaluates_every_legal_sequence_exactly_once() {
 #[test]
 fn modes_that_failed_a_test_end_a_hopeless_search_early_and_soundly() {
     let task = hopeless_slide();
-    let rules = ModeRules::new(&task.task, task.reachability());
-    let mut all = Vec::new();
-    all_sequences(&rules, &mut Vec::new(), &mut all);
+    let all = legal_sequences(&task);
     let settings = MctsSettings {
         budget: 1000,
         ..MctsSettings::default()
@@ -314,12 +318,10 @@ fn the_first_rollout_takes_the_likeliest_action_at_every_step() {
 
 #[test]
 fn pruning_by_failed_mode_tests_never_loses_a_feasible_sequence() {
-    // Every legal sequence of a pivot scored one by one, then a pruned search run to the end:
+    // Every legal sequence of a slide scored one by one, then a pruned search run to the end:
     // it must find every feasible one of them.
     let task = common::primitive("S");
-    let rules = ModeRules::new(&task.task, task.reachability());
-    let mut all = Vec::new();
-    all_sequences(&rules, &mut Vec::new(), &mut all);
+    let all = legal_sequences(&task);
     assert!(all.len() < 2000, "{} sequences", all.len());
     let feasible: HashSet<Vec<Mode>> = all
         .iter()
