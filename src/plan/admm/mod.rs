@@ -460,7 +460,7 @@ impl Admm<'_> {
     }
 
     /// z ← argmin g(z) + ρ/2 ‖G(x, z) + u‖² at the current locations.
-    fn z_update(&self, it: &Iterate) -> ControlFlow<AdmmStatus, Vec<f64>> {
+    fn z_update(&self, it: &mut Iterate) -> ControlFlow<AdmmStatus, Vec<f64>> {
         let (task, layout) = (self.task, &self.layout);
         let levers = levers(task, layout, &it.x);
         let z = zstep::solve(
@@ -470,7 +470,10 @@ impl Admm<'_> {
             &it.u,
             it.rho,
             self.settings,
-            self.kept,
+            zstep::Starts {
+                kept: self.kept,
+                multipliers: &mut it.multipliers,
+            },
         );
         ended(z)
     }
@@ -503,6 +506,8 @@ struct Iterate {
     rho: f64,
     /// Whether a z-update has had a solution.
     forces_found: bool,
+    /// Per step, the multipliers of its z-update's equality rows in the last iteration.
+    multipliers: Vec<Option<Vec<f64>>>,
 }
 
 impl Iterate {
@@ -535,6 +540,7 @@ impl Iterate {
             u,
             rho,
             forces_found: false,
+            multipliers: Vec::new(),
         }
     }
 }

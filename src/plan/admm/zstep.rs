@@ -8,9 +8,10 @@
 //!            |f_c,i| ≤ F_max                       (per-component finger force bound)
 //! where B_t z = Σ r_c × f_c + Σ r_e × f_e is the torque for the fixed levers r. Every step is
 //! independent given x and u, so each distinct step is a small problem of its own, solved
-//! through its dual ([`dual`], where `dual_steps` is on and it answers) or by clarabel (its
-//! answer depends on its inputs alone, not on the other steps, the threads or what was
-//! solved before), split over threads (`AdmmSettings::threads`); steps with equal inputs are
+//! through its dual ([`dual`], where `dual_steps` is on and it answers, started at the step's
+//! multipliers of the run's previous iteration) or by clarabel (an answer depends on the
+//! step's inputs and that start alone, not on the other steps, the threads or other runs),
+//! split over threads (`AdmmSettings::threads`); steps with equal inputs are
 //! solved once, and the first iteration's steps are kept between the sequences of a problem
 //! ([`StepSolutions`]).
 
@@ -129,6 +130,9 @@ fn step_key(inputs: &Inputs, t: usize) -> Vec<u64> {
 /// Fewest distinct steps solved on a thread of its own.
 const MIN_PART_STEPS: usize = 8;
 
+/// A step's answer: its variables and the multipliers of its equality rows.
+type StepAnswer = (Vec<f64>, Vec<f64>);
+
 /// Most step solutions a [`StepSolutions`] keeps (about 1 kB each).
 const MAX_KEPT_STEPS: usize = 50_000;
 
@@ -140,7 +144,7 @@ const MAX_KEPT_STEPS: usize = 50_000;
 /// one task and one set of ADMM settings.
 #[derive(Debug, Default)]
 pub struct StepSolutions {
-    known: Mutex<HashMap<Vec<u64>, Vec<f64>>>,
+    known: Mutex<HashMap<Vec<u64>, StepAnswer>>,
 }
 
 impl Clone for StepSolutions {
@@ -154,19 +158,19 @@ impl Clone for StepSolutions {
 impl StepSolutions {
     /// The table, usable even if a thread panicked while holding it (it only ever holds
     /// finished solutions).
-    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<Vec<u64>, Vec<f64>>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<Vec<u64>, StepAnswer>> {
         self.known.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    fn get(&self, key: &[u64]) -> Option<Vec<f64>> {
+    fn get(&self, key: &[u64]) -> Option<StepAnswer> {
         self.lock().get(key).cloned()
     }
 
-    /// Keeps `z` for `key` while there is room.
-    fn keep(&self, key: &[u64], z: &[f64]) {
+    /// Keeps `answer` for `key` while there is room.
+    fn keep(&self, key: &[u64], answer: &StepAnswer) {
         let mut known = self.lock();
         if known.len() < MAX_KEPT_STEPS {
-            known.insert(key.to_vec(), z.to_vec());
+            known.insert(key.to_vec(), answer.clone());
         }
     }
 }
@@ -487,9 +491,17 @@ impl Friction {
     }
 }
 
+/// What the z-update's step solves start from.
+pub(crate) struct Starts<'a> {
+    /// The first-iteration steps solved before.
+    pub kept: &'a StepSolutions,
+    /// Per step, the multipliers of its equality rows in the run's previous iteration
+    /// (replaced by this iteration's).
+    pub multipliers: &'a mut Vec<Option<Vec<f64>>>,
+}
+
 /// Solves the z-update. `levers[t][k]` is the lever of finger slot k at step t; `u` the scaled
-/// duals; `kept` the first-iteration steps solved before. Returns the force variables of every
-/// step.
+/// duals. Returns the force variables of every step.
 pub(crate) fn solve(
     task: &Task,
     layout: &Layout,
@@ -497,8 +509,13 @@ pub(crate) fn solve(
     u: &[Vector3<f64>],
     rho: f64,
     settings: &AdmmSettings,
-    kept: &StepSolutions,
+    from: Starts,
 ) -> Result<Vec<f64>, SubproblemFailure> {
+    let Starts {
+        kept,
+        multipliers: starts,
+    } = from;
+    starts.resize(u.len(), None);
     let inputs = Inputs {
         task,
         layout,
@@ -511,29 +528,39 @@ pub(crate) fn solve(
     let solve_step = |k: usize| {
         let (d, key) = (reduction.distinct[k], &reduction.keys[k]);
         let first = u[d.step] == Vector3::zeros();
-        if let Some(z) = first.then(|| kept.get(key)).flatten() {
-            return Ok(z);
+        if let Some(answer) = first.then(|| kept.get(key)).flatten() {
+            return Ok(answer);
         }
         let mut qp = Qp::default();
         qp.add_step(&inputs, DistinctStep { offset: 0, ..d });
-        let z = solve_step_conic(qp.into_conic(width(layout, d.step)), settings)?;
+        let start = (!first).then(|| starts[d.step].as_deref()).flatten();
+        let answer = solve_step_conic(qp.into_conic(width(layout, d.step)), settings, start)?;
         if first {
-            kept.keep(key, &z);
+            kept.keep(key, &answer);
         }
-        Ok(z)
+        Ok(answer)
     };
     let parts = reduction.parts(settings.threads);
-    let solve_part = |part: &std::ops::Range<usize>| -> Result<Vec<f64>, SubproblemFailure> {
-        let mut z = Vec::new();
+    type Part = Result<(Vec<f64>, Vec<Vec<f64>>), SubproblemFailure>;
+    let solve_part = |part: &std::ops::Range<usize>| -> Part {
+        let (mut z, mut ys) = (Vec::new(), Vec::new());
         for k in part.clone() {
-            z.extend(solve_step(k)?);
+            let (zk, yk) = solve_step(k)?;
+            z.extend(zk);
+            ys.push(yk);
         }
-        Ok(z)
+        Ok((z, ys))
     };
     let solved = pool::map(&parts, parts.len(), solve_part, |_, _| ());
     let mut reduced = Vec::with_capacity(reduction.n);
+    let mut multipliers = Vec::with_capacity(reduction.distinct.len());
     for part in solved {
-        reduced.extend(part?);
+        let (z, ys) = part?;
+        reduced.extend(z);
+        multipliers.extend(ys);
+    }
+    for (start, &k) in starts.iter_mut().zip(&reduction.copy_of) {
+        *start = Some(multipliers[k].clone());
     }
     Ok(reduction.expand(layout, &reduced))
 }
@@ -583,22 +610,47 @@ pub(crate) struct Conic {
     pub cones: Vec<SupportedConeT<f64>>,
 }
 
-/// Solves a z-update step: by its dual ([`dual`]) where the settings ask for it and it
-/// answers, else by clarabel.
-fn solve_step_conic(c: Conic, settings: &AdmmSettings) -> Result<Vec<f64>, SubproblemFailure> {
+/// Solves a z-update step: by its dual ([`dual`], from `start`) where the settings ask for it
+/// and it answers, else by clarabel. Answers the variables and the multipliers y of the
+/// equality rows (Px + q = Eᵀy + …; clarabel writes Px + q + Aᵀz = 0, so y = −z there).
+fn solve_step_conic(
+    c: Conic,
+    settings: &AdmmSettings,
+    start: Option<&[f64]>,
+) -> Result<StepAnswer, SubproblemFailure> {
     let tolerance = settings.solver_tolerance;
     match settings
         .dual_steps
-        .then(|| dual::solve(&c, tolerance))
+        .then(|| dual::solve(&c, tolerance, start))
         .flatten()
     {
-        Some(z) => Ok(z),
-        None => solve_conic(c, tolerance),
+        Some(answer) => Ok(answer),
+        None => {
+            let rows = equality_rows(&c);
+            let (x, z) = solve_conic_dual(c, tolerance)?;
+            Ok((x, z[..rows].iter().map(|v| -v).collect()))
+        }
+    }
+}
+
+/// Rows of `c`'s zero cone (its first cone, where it has one).
+fn equality_rows(c: &Conic) -> usize {
+    match c.cones.first() {
+        Some(SupportedConeT::ZeroConeT(k)) => *k,
+        _ => 0,
     }
 }
 
 /// Runs clarabel with gap and feasibility tolerance `tolerance` and maps its status.
 pub(crate) fn solve_conic(c: Conic, tolerance: f64) -> Result<Vec<f64>, SubproblemFailure> {
+    solve_conic_dual(c, tolerance).map(|a| a.0)
+}
+
+/// [`solve_conic`], also answering clarabel's dual variables (one per row of A).
+pub(crate) fn solve_conic_dual(
+    c: Conic,
+    tolerance: f64,
+) -> Result<(Vec<f64>, Vec<f64>), SubproblemFailure> {
     let Conic { p, q, a, b, cones } = c;
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
@@ -613,7 +665,7 @@ pub(crate) fn solve_conic(c: Conic, tolerance: f64) -> Result<Vec<f64>, Subprobl
     let x = solver.solution.x.clone();
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved if x.iter().all(|v| v.is_finite()) => {
-            Ok(x)
+            Ok((x, solver.solution.z.clone()))
         }
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             Err(SubproblemFailure::Infeasible)
@@ -852,7 +904,19 @@ mod tests {
                 let rho = 10f64.powf(rng.gen_range(2.0..5.0));
                 let levers = super::super::levers(&task, &layout, &x);
                 let kept = StepSolutions::default();
-                let z = solve(&task, &layout, &levers, &u, rho, &settings, &kept).unwrap();
+                let z = solve(
+                    &task,
+                    &layout,
+                    &levers,
+                    &u,
+                    rho,
+                    &settings,
+                    Starts {
+                        kept: &kept,
+                        multipliers: &mut Vec::new(),
+                    },
+                )
+                .unwrap();
                 for t in 0..layout.steps.len() {
                     let qp = StepQp::new(&task, &layout, &levers[t], &u[t], rho, &settings, t);
                     let zt = qp.solve(settings.solver_tolerance);
@@ -898,7 +962,19 @@ mod tests {
                 threads,
                 ..AdmmSettings::default()
             };
-            solve(&task, &layout, &levers, &u, 1e7, &settings, kept).unwrap()
+            solve(
+                &task,
+                &layout,
+                &levers,
+                &u,
+                1e7,
+                &settings,
+                Starts {
+                    kept,
+                    multipliers: &mut Vec::new(),
+                },
+            )
+            .unwrap()
         };
         let kept = StepSolutions::default();
         let alone = run(1, &StepSolutions::default());
