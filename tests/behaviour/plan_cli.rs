@@ -1,5 +1,6 @@
 //! The `plan` command: every Table II primitive with seed 0 finds a feasible plan within 50
-//! evaluations; a hopeless task ends with a clear status and exit code 1.
+//! evaluations; a hopeless task ends with a clear status and exit code 1; a missing file is
+//! named with its cause, once.
 
 use crate::common;
 
@@ -36,6 +37,22 @@ fn a_hopeless_task_ends_with_a_clear_status() {
     assert_eq!(out.status.code(), Some(1));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("NoLegalSequence"), "{text}");
+}
+
+#[test]
+fn a_missing_scenario_is_named_with_its_cause_once() {
+    let out = dexplan(&["plan", "no/such/scenario.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        text.contains("no/such/scenario.toml: cannot read"),
+        "{text}"
+    );
+    assert_eq!(
+        text.matches("No such file or directory").count(),
+        1,
+        "{text}"
+    );
 }
 
 #[test]
