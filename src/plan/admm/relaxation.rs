@@ -261,19 +261,8 @@ mod tests {
                     .collect();
                 let levers = super::super::levers(&task, &layout, &x);
                 let kept = StepSolutions::default();
-                let z = zstep::solve(
-                    &task,
-                    &layout,
-                    &levers,
-                    &u,
-                    1e7,
-                    &settings,
-                    zstep::Starts {
-                        kept: &kept,
-                        multipliers: &mut Vec::new(),
-                    },
-                )
-                .unwrap();
+                let z =
+                    zstep::solve_cold(&task, &layout, &levers, &u, 1e7, &settings, &kept).unwrap();
                 for (&t, step_bounds) in steps.iter().zip(&bounds) {
                     let forces = layout.forces(t, &z);
                     let mut error = -task.wrenches[t].torque;

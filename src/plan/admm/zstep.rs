@@ -565,6 +565,29 @@ pub(crate) fn solve(
     Ok(reduction.expand(layout, &reduced))
 }
 
+/// [`solve`] with no multipliers from a previous iteration (as a run's first iteration).
+#[cfg(test)]
+pub(crate) fn solve_cold(
+    task: &Task,
+    layout: &Layout,
+    levers: &[Vec<Vector3<f64>>],
+    u: &[Vector3<f64>],
+    rho: f64,
+    settings: &AdmmSettings,
+    kept: &StepSolutions,
+) -> Result<Vec<f64>, SubproblemFailure> {
+    let multipliers = &mut Vec::new();
+    solve(
+        task,
+        layout,
+        levers,
+        u,
+        rho,
+        settings,
+        Starts { kept, multipliers },
+    )
+}
+
 /// Whether forces exist for the steps `steps` that satisfy the z-update's constraints (force
 /// balance, cones, bounds, ground floors): the z-update is infeasible exactly when some step
 /// has none, whatever the locations, duals and ρ, since the torque enters only its cost.
@@ -904,19 +927,7 @@ mod tests {
                 let rho = 10f64.powf(rng.gen_range(2.0..5.0));
                 let levers = super::super::levers(&task, &layout, &x);
                 let kept = StepSolutions::default();
-                let z = solve(
-                    &task,
-                    &layout,
-                    &levers,
-                    &u,
-                    rho,
-                    &settings,
-                    Starts {
-                        kept: &kept,
-                        multipliers: &mut Vec::new(),
-                    },
-                )
-                .unwrap();
+                let z = solve_cold(&task, &layout, &levers, &u, rho, &settings, &kept).unwrap();
                 for t in 0..layout.steps.len() {
                     let qp = StepQp::new(&task, &layout, &levers[t], &u[t], rho, &settings, t);
                     let zt = qp.solve(settings.solver_tolerance);
@@ -962,19 +973,7 @@ mod tests {
                 threads,
                 ..AdmmSettings::default()
             };
-            solve(
-                &task,
-                &layout,
-                &levers,
-                &u,
-                1e7,
-                &settings,
-                Starts {
-                    kept,
-                    multipliers: &mut Vec::new(),
-                },
-            )
-            .unwrap()
+            solve_cold(&task, &layout, &levers, &u, 1e7, &settings, kept).unwrap()
         };
         let kept = StepSolutions::default();
         let alone = run(1, &StepSolutions::default());
