@@ -24,7 +24,7 @@
 //! caller asks clarabel. Its answer is the problem's optimum to the tolerance, wherever
 //! Newton starts; the ADMM starts it at the step's multipliers of the previous iteration
 //! (clarabel's where clarabel answered), which from the second iteration on answers most steps
-//! of sequences off balance as well (a quarter less time in the training-mode search).
+//! of sequences off balance as well (about a third less time in the training-mode search).
 
 use super::zstep::Conic;
 use clarabel::solver::SupportedConeT;
