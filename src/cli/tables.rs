@@ -47,6 +47,10 @@ pub struct Table1Args {
     /// Tasks per length.
     #[arg(long, default_value_t = 20)]
     tasks: usize,
+    /// Index i of the first motion seed tried per length (seeds 1000·segments + i on): e.g. 500
+    /// for tasks held apart from the table's own, to judge a model on before the table.
+    #[arg(long, default_value_t = 0)]
+    first_task: usize,
     /// Primitives each segment is drawn from, comma-separated (default SC, the paper's table;
     /// e.g. S,SC,R,L,P for mixed composites).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "SC")]
@@ -78,6 +82,7 @@ impl Table1Args {
                 segments: self.segments,
                 primitives: self.primitives,
                 tasks: self.tasks,
+                first_task: self.first_task,
                 budget: self.budget,
                 workers: self.workers,
                 stage_segments: self.stage_segments,

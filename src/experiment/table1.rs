@@ -27,6 +27,10 @@ pub struct Table1Settings {
     pub primitives: Vec<Primitive>,
     /// Tasks per length (the paper: 20).
     pub tasks: usize,
+    /// Index of the first motion seed tried per length (the paper's table: 0). A set drawn
+    /// further on, e.g. from 500, is held apart from the table's own tasks: choices about
+    /// training are judged there, so the table stays a test.
+    pub first_task: usize,
     /// Evaluation budget (the paper: 50).
     pub budget: usize,
     /// Tasks planned in parallel (each search itself runs one evaluation at a time).
@@ -43,6 +47,7 @@ impl Default for Table1Settings {
             segments: vec![1, 2, 3, 4, 6, 8],
             primitives: SC_ONLY.to_vec(),
             tasks: 20,
+            first_task: 0,
             budget: 50,
             workers: 2,
             stage_segments: None,
@@ -119,8 +124,8 @@ fn test_tasks_of(settings: &Table1Settings, segments: usize) -> Result<TestTasks
         tasks: Vec::new(),
         skipped: 0,
     };
-    let mut i = 0;
-    while set.tasks.len() < settings.tasks && i < MAX_SEEDS {
+    let mut i = settings.first_task;
+    while set.tasks.len() < settings.tasks && i < settings.first_task + MAX_SEEDS {
         let batch: Vec<usize> = (i..i + settings.workers.max(1)).collect();
         i += batch.len();
         let drawn = pool::map(
@@ -227,4 +232,34 @@ fn plan_test_task(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seeds(first_task: usize, tasks: usize) -> Vec<u64> {
+        let settings = Table1Settings {
+            segments: vec![1],
+            tasks,
+            first_task,
+            workers: 1,
+            ..Table1Settings::default()
+        };
+        let sets = test_tasks(&settings).unwrap();
+        sets[0].tasks.iter().map(|t| t.seed).collect()
+    }
+
+    #[test]
+    fn a_later_first_task_draws_the_tasks_that_follow_the_tables_own() {
+        let from_zero = seeds(0, 5);
+        let held_apart = seeds(3, 2);
+        assert!(held_apart.iter().all(|&s| s >= test_seed(1, 3)));
+        let expected: Vec<u64> = from_zero
+            .into_iter()
+            .filter(|&s| s >= test_seed(1, 3))
+            .take(2)
+            .collect();
+        assert_eq!(held_apart, expected);
+    }
 }

@@ -111,7 +111,7 @@ fn method(settings: &Table1Settings) -> String {
         )
     };
     format!(
-        "{} random {what} tasks per length (motion seeds {} + 1000·segments + i, never a \
+        "{} random {what} tasks per length (motion seeds {} + 1000·segments + i from i = {}, never a \
          training seed; a seed whose task has no complete legal sequence, because the \
          composite wanders where the fingers reach no region for some mode, is passed over and \
          counted in the last column), each planned once by the untrained search (uniform prior, value 0) and \
@@ -127,6 +127,7 @@ fn method(settings: &Table1Settings) -> String {
          machine); it has no T = 288 or 384.\n",
         settings.tasks,
         TEST_SEED_BASE,
+        settings.first_task,
         settings.budget,
         settings.workers,
         match settings.stage_segments {

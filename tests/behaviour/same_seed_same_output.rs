@@ -158,6 +158,7 @@ fn collection_and_training_repeat_exactly_and_the_model_guides_table1() {
             segments: vec![1],
             primitives: dexplan::learn::tasks::SC_ONLY.to_vec(),
             tasks: 2,
+            first_task: 0,
             budget: 10,
             workers: 1,
             stage_segments: None,

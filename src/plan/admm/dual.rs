@@ -18,10 +18,11 @@
 //! of iterations.
 //!
 //! The finger forces' per-component bounds are not projected on: the problem is solved
-//! without them, and the answer is taken only if it meets them (then it is the bounded
-//! problem's answer too, being feasible for it and optimal for a larger set). Where it does
-//! not, or the problem has another shape, or Newton stalls, [`solve`] answers `None` and the
-//! caller asks clarabel. Its answer is the problem's optimum to the tolerance, wherever
+//! without them, and the answer is taken if it meets them (then it is the bounded problem's
+//! answer too, being feasible for it and optimal for a larger set); a bound it breaks is held
+//! as an equality and the problem solved again (an active set, [`solve`]). Where that does
+//! not settle, or the problem has another shape, or Newton stalls, [`solve`] answers `None`
+//! and the caller asks clarabel. Its answer is the problem's optimum to the tolerance, wherever
 //! Newton starts; the ADMM starts it at the step's multipliers of the previous iteration
 //! (clarabel's where clarabel answered), which from the second iteration on answers most steps
 //! of sequences off balance as well (about a third less time in the training-mode search).
@@ -34,6 +35,11 @@ const MAX_ITERATIONS: usize = 20;
 
 /// Evaluations of the dual at most (line searches included) before clarabel takes over.
 const MAX_EVALUATIONS: usize = 60;
+
+/// The same once bounds are held: a held problem that settles does so in a few evaluations,
+/// and one that does not would cost more than clarabel (with 60, as many answered and no time
+/// saved; with 15, 5–9 % less time in one training-mode search).
+const HELD_EVALUATIONS: usize = 15;
 
 /// Range and factor of the regularisation θ (relative to the Hessian's bound).
 const THETA_MIN: f64 = 1e-12;
@@ -76,6 +82,8 @@ struct Problem {
     checked: Vec<(usize, f64, f64)>,
     /// Evaluations of the dual so far.
     evaluations: std::cell::Cell<usize>,
+    /// Evaluations allowed.
+    max_evaluations: usize,
 }
 
 fn dot3(a: &[f64; 3], b: &[f64; 3]) -> f64 {
@@ -213,6 +221,7 @@ impl Problem {
             e: c.b[..zero].to_vec(),
             checked,
             evaluations: std::cell::Cell::new(0),
+            max_evaluations: MAX_EVALUATIONS,
         })
     }
 }
@@ -426,7 +435,7 @@ impl Problem {
         }
         // Bracket the step within a factor of 100, then regula falsi (Illinois).
         let (mut lo, mut hi) = ((0.0, start), (1.0, slope));
-        while lo.0 == 0.0 && hi.0 > 1e-20 && self.evaluations.get() < MAX_EVALUATIONS {
+        while lo.0 == 0.0 && hi.0 > 1e-20 && self.evaluations.get() < self.max_evaluations {
             let t = hi.0 * 0.01;
             let (trial, slope) = along(t);
             if slope.abs() <= 0.1 * start.abs() {
@@ -439,7 +448,7 @@ impl Problem {
             }
         }
         let mut last_low = None;
-        while self.evaluations.get() < MAX_EVALUATIONS {
+        while self.evaluations.get() < self.max_evaluations {
             let t = (lo.0 * hi.1 - hi.0 * lo.1) / (hi.1 - lo.1);
             let (trial, slope) = along(t);
             if slope.abs() <= 0.1 * start.abs() {
@@ -489,19 +498,128 @@ fn cold_start(pr: &Problem, mut h0: Vec<f64>) -> Option<Vec<f64>> {
     Some(y)
 }
 
+/// Rounds of the bound check at most: each adds the broken bounds as equalities and drops
+/// the ones whose multiplier has the wrong sign; a problem not settled by then goes to clarabel.
+const MAX_BOUND_ROUNDS: usize = 4;
+
+/// A checked bound held as an equality: x_v = value, an upper bound or a lower one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Held {
+    var: usize,
+    value: f64,
+    upper: bool,
+}
+
 /// Solves `c` (primal residual below a thousandth of `tolerance`, relative to the equality
-/// data), or `None` where the problem is not of this shape, the answer breaks a checked bound
-/// or Newton's method did not converge. Answers the minimiser and the multipliers of the
-/// equality rows; `start`, where given (of the right length, finite), is where Newton starts:
-/// the multipliers of the same step in the previous ADMM iteration, which its small changes of
-/// locations, duals and ρ move little (a step of a sequence off balance needs multipliers of
-/// 10⁶ and more, which Newton from the cold start reaches slowly or not at all).
+/// data), or `None` where the problem is not of this shape or Newton's method did not
+/// converge. Answers the minimiser and the multipliers of the equality rows; `start`, where
+/// given (of the right length, finite), is where Newton starts: the multipliers of the same
+/// step in the previous ADMM iteration, which its small changes of locations, duals and ρ move
+/// little (a step of a sequence off balance needs multipliers of 10⁶ and more, which Newton
+/// from the cold start reaches slowly or not at all).
+///
+/// The checked bounds (a finger force's components) by an active set: the problem is solved
+/// without them; a broken one is then held as an equality x_v = bound and the problem solved
+/// again from the multipliers so far, and a held one whose multiplier says the bound pulls
+/// instead of pushes (y_v > 0 on an upper bound, < 0 on a lower one) is let go. Where no bound
+/// is broken and every held one pushes, the answer meets the bounded problem's optimality
+/// conditions (the held multipliers are its bound multipliers, complementary by construction),
+/// so it is its optimum.
 pub(crate) fn solve(
     c: &Conic,
     tolerance: f64,
     start: Option<&[f64]>,
 ) -> Option<(Vec<f64>, Vec<f64>)> {
-    let pr = Problem::of(c)?;
+    let base = Problem::of(c)?;
+    let k = base.e.len();
+    let mut y = start
+        .filter(|w| w.len() == k && w.iter().all(|v| v.is_finite()))
+        .map(<[f64]>::to_vec);
+    let mut held: Vec<Held> = Vec::new();
+    for _ in 0..MAX_BOUND_ROUNDS {
+        let pr = base.holding(&held);
+        let (x, answer) = newton(&pr, tolerance, y.as_deref())?;
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let pulling = |(i, h): (usize, &Held)| {
+            let m = answer[k + i];
+            if h.upper { m > 0.0 } else { m < 0.0 }
+        };
+        let kept: Vec<(usize, Held)> = held
+            .iter()
+            .enumerate()
+            .filter(|&p| !pulling(p))
+            .map(|(i, h)| (k + i, *h))
+            .collect();
+        let broken: Vec<Held> = base
+            .checked
+            .iter()
+            .filter_map(|&(var, lo, hi)| {
+                let slack = tolerance * (1.0 + lo.abs().min(hi.abs()));
+                let held_here = held.iter().any(|h| h.var == var);
+                if held_here {
+                    None
+                } else if x[var] > hi + slack {
+                    Some(Held {
+                        var,
+                        value: hi,
+                        upper: true,
+                    })
+                } else if x[var] < lo - slack {
+                    Some(Held {
+                        var,
+                        value: lo,
+                        upper: false,
+                    })
+                } else {
+                    None
+                }
+            })
+            .collect();
+        if broken.is_empty() && kept.len() == held.len() {
+            return Some((x, answer[..k].to_vec()));
+        }
+        let mut next: Vec<f64> = answer[..k].to_vec();
+        next.extend(kept.iter().map(|&(row, _)| answer[row]));
+        next.extend(broken.iter().map(|_| 0.0));
+        held = kept.into_iter().map(|(_, h)| h).chain(broken).collect();
+        y = Some(next);
+    }
+    None
+}
+
+impl Problem {
+    /// The problem with `held` bounds as further equality rows (after the problem's own), with
+    /// the smaller evaluation budget where it holds any.
+    fn holding(&self, held: &[Held]) -> Self {
+        let mut pr = Self {
+            n: self.n,
+            q: self.q.clone(),
+            groups: self.groups.clone(),
+            e_rows: self.e_rows.clone(),
+            e: self.e.clone(),
+            checked: Vec::new(),
+            evaluations: std::cell::Cell::new(0),
+            max_evaluations: match held {
+                [] => self.max_evaluations,
+                _ => HELD_EVALUATIONS,
+            },
+        };
+        for h in held {
+            let mut row = vec![0.0; self.n];
+            row[h.var] = 1.0;
+            pr.e_rows.push(row);
+            pr.e.push(h.value);
+        }
+        pr
+    }
+}
+
+/// Newton's method on the dual of `pr` from `start` (the cold start without one): the
+/// Lagrangian's minimiser and the multipliers where the primal residual is below the target,
+/// or `None`.
+fn newton(pr: &Problem, tolerance: f64, start: Option<&[f64]>) -> Option<(Vec<f64>, Vec<f64>)> {
     let k = pr.e.len();
     // H₀ = Σ_g E_g E_gᵀ / p_g, the Hessian's bound (projections do not expand).
     let mut h0 = vec![0.0; k * k];
@@ -515,9 +633,9 @@ pub(crate) fn solve(
         }
     }
     let diag0: Vec<f64> = (0..k).map(|i| h0[i * k + i]).collect();
-    let mut y = match start.filter(|w| w.len() == k && w.iter().all(|v| v.is_finite())) {
+    let mut y = match start {
         Some(w) => w.to_vec(),
-        None => cold_start(&pr, h0)?,
+        None => cold_start(pr, h0)?,
     };
     let scale = inf_norm(&pr.e).max(1.0);
     let target = RESIDUAL_SHARE * tolerance * scale;
@@ -526,11 +644,7 @@ pub(crate) fn solve(
     let mut point = pr.at(&y, Some(&mut h));
     for _ in 0..MAX_ITERATIONS {
         if inf_norm(&point.gradient) <= target {
-            let meets = pr.checked.iter().all(|&(v, lo, hi)| {
-                let slack = tolerance * (1.0 + lo.abs().min(hi.abs()));
-                point.x[v] >= lo - slack && point.x[v] <= hi + slack
-            });
-            return (meets && point.x.iter().all(|v| v.is_finite())).then_some((point.x, y));
+            return Some((point.x, y));
         }
         // θ (Levenberg–Marquardt): where groups sit at a cone's apex or floor H is
         // singular; θ grows where the best step is a small share of Newton's and shrinks
@@ -794,6 +908,42 @@ mod tests {
         // are answered.
         let (answered, declined) = counts[&(true, 10)];
         assert!(answered >= 9 * (answered + declined) / 10, "{counts:?}");
+    }
+
+    /// Steps whose unbounded optimum breaks a finger force's bound (drawn again with bounds of
+    /// 0.3–1 N where the same draw's optimum without bounds exceeds them), which were all left
+    /// to clarabel before the bounds were held: answered with clarabel's optimum of the bounded
+    /// problem. About a quarter are answered (28 of 106 with 15 evaluations per held problem,
+    /// 31 with 600): in the others Newton's line searches do not settle on the problem with the
+    /// held rows (why is not known), and clarabel answers them.
+    #[test]
+    fn broken_force_bounds_are_held_and_the_bounded_optimum_answered() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let (mut broken, mut answered) = (0, 0);
+        for trial in 0..300 {
+            let k = rng.gen_range(1..5);
+            let rho = 10f64.powi(rng.gen_range(5..10));
+            let bound = rng.gen_range(0.3..1.0);
+            let free = random_problem(&mut rng.clone(), k, rho, 1e6, true);
+            let c = random_problem(&mut rng, k, rho, bound, true);
+            let Ok(unbounded) = solve_conic(free, 1e-10) else {
+                continue;
+            };
+            if unbounded[..3 * k].iter().all(|v| v.abs() <= bound) {
+                continue;
+            }
+            let Ok(reference) = solve_conic(c.clone(), 1e-10) else {
+                continue;
+            };
+            broken += 1;
+            if let Some((x, _)) = solve(&c, 1e-8, None) {
+                assert_optimal(&c, &reference, &x, trial);
+                answered += 1;
+            }
+        }
+        eprintln!("bounds broken {broken}, answered {answered}");
+        assert!(broken >= 50, "{broken}");
+        assert!(answered >= broken / 4, "{answered} of {broken}");
     }
 
     /// Started where the ADMM starts it, at the multipliers of the same step before ρ grew
