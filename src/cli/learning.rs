@@ -3,7 +3,7 @@
 use super::progress_bar;
 use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train};
 use dexplan::learn::features::GoalEncoding;
-use dexplan::learn::{self, CollectSettings, TrainSettings};
+use dexplan::learn::{self, CollectSettings, NetConfig, TrainSettings};
 use dexplan::motion::Primitive;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -114,6 +114,12 @@ pub struct TrainArgs {
     /// Adam step size.
     #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
     learning_rate: f64,
+    /// AdamW's decoupled weight decay (0: plain Adam).
+    #[arg(long, default_value_t = TrainSettings::default().weight_decay)]
+    weight_decay: f64,
+    /// Dropout probability of the hidden units while training.
+    #[arg(long, default_value_t = TrainSettings::default().net.dropout)]
+    dropout: f64,
     /// Precision the classifier's gate must reach on the validation samples.
     #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
     gate_precision: f64,
@@ -136,7 +142,12 @@ impl TrainArgs {
                 goal_encoding: self.goal_encoding,
                 history: self.history,
                 learning_rate: self.learning_rate,
+                weight_decay: self.weight_decay,
                 gate_precision: self.gate_precision,
+                net: NetConfig {
+                    dropout: self.dropout,
+                    ..NetConfig::default()
+                },
                 ..TrainSettings::default()
             },
         };

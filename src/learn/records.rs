@@ -60,6 +60,10 @@ fn is_zero(n: &usize) -> bool {
     *n == 0
 }
 
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
+}
+
 impl CollectSettings {
     /// The primitives of the tasks' composites.
     pub fn mix(&self) -> &[Primitive] {
@@ -128,6 +132,10 @@ pub struct TrainSettings {
     pub history: usize,
     /// Adam step size (default 1e-3).
     pub learning_rate: f64,
+    /// AdamW's decoupled weight decay λ (default 0: plain Adam): every step shrinks each
+    /// weight by learning_rate · λ of itself.
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub weight_decay: f64,
     /// Fraction of the tasks held out for validation (default 0.1).
     pub validation: f64,
     /// Stop after this many epochs without a better validation loss (default 20).
@@ -153,6 +161,7 @@ impl Default for TrainSettings {
             goal_encoding: GoalEncoding::World,
             history: 0,
             learning_rate: 1e-3,
+            weight_decay: 0.0,
             validation: 0.1,
             patience: 20,
             weight_positives: true,
@@ -168,6 +177,7 @@ impl TrainSettings {
         at_least_one("epochs", self.epochs)?;
         at_least_one("batch", self.batch)?;
         positive("learning_rate", self.learning_rate)?;
+        non_negative("weight_decay", self.weight_decay)?;
         require(
             "validation",
             self.validation,

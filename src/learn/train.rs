@@ -233,7 +233,7 @@ impl Fit<'_> {
         }
         let params = ParamsAdamW {
             lr: s.learning_rate,
-            weight_decay: 0.0,
+            weight_decay: s.weight_decay,
             ..ParamsAdamW::default()
         };
         let mut opt = AdamW::new(net.vars(), params)?;

@@ -172,3 +172,37 @@ fn the_gate_reaches_its_precision_on_fresh_data() {
         called.len()
     );
 }
+
+/// Σ w² over every weight of the classifier.
+fn squared_norm(model: &dexplan::learn::Model) -> f64 {
+    model
+        .classifier
+        .vars()
+        .iter()
+        .map(|v| {
+            v.as_tensor()
+                .sqr()
+                .and_then(|t| t.sum_all())
+                .and_then(|t| t.to_scalar::<f32>())
+                .unwrap() as f64
+        })
+        .sum()
+}
+
+#[test]
+fn weight_decay_shrinks_the_weights() {
+    // AdamW's decoupled decay takes learning_rate · λ of every weight each step, on top of the
+    // same Adam step: with λ = 3 (2 520 steps of 0.9 % each over 40 epochs) the trained
+    // weights must be clearly smaller than without.
+    let plain = fit(imbalanced(2000, 1), &settings(40, true));
+    let decayed = fit(
+        imbalanced(2000, 1),
+        &TrainSettings {
+            weight_decay: 3.0,
+            ..settings(40, true)
+        },
+    );
+    let (a, b) = (squared_norm(&plain), squared_norm(&decayed));
+    assert!(b < 0.5 * a, "Σw² {b} with decay against {a} without");
+    assert_eq!(decayed.info.training.weight_decay, 3.0);
+}
