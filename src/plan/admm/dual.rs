@@ -36,9 +36,9 @@ const MAX_ITERATIONS: usize = 20;
 /// Evaluations of the dual at most (line searches included) before clarabel takes over.
 const MAX_EVALUATIONS: usize = 60;
 
-/// The same once bounds are held: a held problem that settles does so in a few evaluations,
-/// and one that does not would cost more than clarabel (with 60, as many answered and no time
-/// saved; with 15, 5–9 % less time in one training-mode search).
+/// The same once bounds are held: with 60 a few more steps were answered but the held problems
+/// that did not settle cost what the answered ones saved; with 15, one training-mode search took
+/// 5–9 % less time than before the bounds were held (two side-by-side measurements).
 const HELD_EVALUATIONS: usize = 15;
 
 /// Range and factor of the regularisation θ (relative to the Hessian's bound).
