@@ -38,7 +38,7 @@ const MAX_EVALUATIONS: usize = 60;
 
 /// The same once bounds are held: with 60 a few more steps were answered but the held problems
 /// that did not settle cost what the answered ones saved; with 15, one training-mode search took
-/// 5–9 % less time than before the bounds were held (two side-by-side measurements).
+/// 6–9 % less time than before the bounds were held (side-by-side runs on two days' hours).
 const HELD_EVALUATIONS: usize = 15;
 
 /// Range and factor of the regularisation θ (relative to the Hessian's bound).
@@ -537,8 +537,15 @@ pub(crate) fn solve(
         .map(<[f64]>::to_vec);
     let mut held: Vec<Held> = Vec::new();
     for _ in 0..MAX_BOUND_ROUNDS {
-        let pr = base.holding(&held);
-        let (x, answer) = newton(&pr, tolerance, y.as_deref())?;
+        // The first round solves the problem itself (no copy on the common path).
+        let holding;
+        let pr = if held.is_empty() {
+            &base
+        } else {
+            holding = base.holding(&held);
+            &holding
+        };
+        let (x, answer) = newton(pr, tolerance, y.as_deref())?;
         if !x.iter().all(|v| v.is_finite()) {
             return None;
         }
@@ -591,7 +598,7 @@ pub(crate) fn solve(
 
 impl Problem {
     /// The problem with `held` bounds as further equality rows (after the problem's own), with
-    /// the smaller evaluation budget where it holds any.
+    /// the smaller evaluation budget.
     fn holding(&self, held: &[Held]) -> Self {
         let mut pr = Self {
             n: self.n,
@@ -601,10 +608,7 @@ impl Problem {
             e: self.e.clone(),
             checked: Vec::new(),
             evaluations: std::cell::Cell::new(0),
-            max_evaluations: match held {
-                [] => self.max_evaluations,
-                _ => HELD_EVALUATIONS,
-            },
+            max_evaluations: HELD_EVALUATIONS,
         };
         for h in held {
             let mut row = vec![0.0; self.n];
