@@ -395,13 +395,14 @@ impl fmt::Display for PlanReport {
         let t = &o.times;
         writeln!(
             f,
-            "{}: {:?} after {} evaluations in {:.1} ms (IK {:.1} ms, evaluation {:.1} ms, search {:.1} ms)",
+            "{}: {:?} after {} evaluations in {:.1} ms (IK {:.1} ms, evaluation {:.1} ms, mode tests {:.1} ms, search {:.1} ms)",
             self.task,
             o.status,
             o.evaluations,
             t.total * 1e3,
             t.ik * 1e3,
             t.evaluation * 1e3,
+            t.mode_tests * 1e3,
             t.search * 1e3
         )?;
         let s = &o.stats;

@@ -8,7 +8,7 @@
 //! sequential search.
 
 use crate::plan::Problem;
-use crate::plan::admm::{AdmmStatus, Memory};
+use crate::plan::admm::{self, AdmmStatus, Memory};
 use crate::plan::modes::{Mode, ModeRules};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, intermediate_goal};
@@ -61,6 +61,23 @@ pub struct MctsSettings {
     /// evaluated (the ADMM rejects them at once) and each counts in the budget, as the paper's
     /// search does.
     pub prune_failed_modes: bool,
+    /// With `prune_failed_modes`, also run the ADMM's per-mode tests on a mode before the
+    /// search first chooses it at a planning step (every child when a node is expanded, each
+    /// mode a rollout draws), so that no evaluation is spent on a sequence through a mode that
+    /// fails one (default true). A test solves a small conic problem over the mode's steps
+    /// (`admm::mode_passes`), once per mode and step in a search, and its time is
+    /// [`SearchTimes::mode_tests`]. Off, such modes are found failing only by evaluating a
+    /// sequence through them.
+    pub test_modes_ahead: bool,
+    /// Treat the modes of an infeasible evaluated sequence up to the planning step where its
+    /// integrated motion first left the desired one (a diverged prefix) as a likely failure
+    /// (default true): those modes, their forces solved together, already failed to follow the
+    /// motion there. Rollouts complete a leaf with sequences that change one of them (the
+    /// latest first, as rollouts backtrack); a leaf below which every completion begins with a
+    /// diverged prefix is valued 0 without an evaluation instead of by the guide (its terminal
+    /// nodes are still evaluated if the search selects them, so nothing is proved infeasible
+    /// this way). Off, a rollout may repeat them and vary only modes after the failure.
+    pub avoid_diverged_prefixes: bool,
 }
 
 impl Default for MctsSettings {
@@ -76,6 +93,8 @@ impl Default for MctsSettings {
             rollout_node_limit: 10_000,
             greedy_rollouts: 1,
             prune_failed_modes: true,
+            test_modes_ahead: true,
+            avoid_diverged_prefixes: true,
         }
     }
 }
@@ -144,6 +163,10 @@ pub struct SearchTimes {
     pub ik: f64,
     /// Evaluations (ADMM + integration), wall time of the parallel rounds.
     pub evaluation: f64,
+    /// The ADMM's per-mode tests run ahead of the evaluations
+    /// ([`MctsSettings::test_modes_ahead`]).
+    #[serde(default)]
+    pub mode_tests: f64,
     /// Everything else: selection, expansion, policy, rollouts.
     pub search: f64,
 }
@@ -163,6 +186,10 @@ pub struct SearchStats {
     /// per-mode test of the ADMM (no sequence through it can be feasible).
     #[serde(default)]
     pub pruned: usize,
+    /// Leaves valued 0 without an evaluation because every completion below them began as an
+    /// infeasible evaluated sequence did up to where it left the motion.
+    #[serde(default)]
+    pub diverged: usize,
     /// Mean number of legal actions of the expanded nodes.
     pub legal_actions_mean: f64,
     /// Largest number of legal actions of a node.
@@ -201,6 +228,10 @@ pub struct EvaluatedSequence {
     pub admm_status: AdmmStatus,
     /// ADMM iterations run.
     pub admm_iterations: usize,
+    /// The first step whose integrated pose is more than D_th off the desired one (left out
+    /// when none is).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diverged_at_step: Option<usize>,
     /// Wall time of its evaluation (ADMM, integration, scoring) [s].
     pub time_s: f64,
 }
@@ -215,6 +246,7 @@ impl EvaluatedSequence {
             feasible: e.feasible,
             admm_status: e.admm_status,
             admm_iterations: e.admm_iterations,
+            diverged_at_step: e.diverged_at_step,
             time_s: e.wall_time_s,
         }
     }
@@ -271,6 +303,31 @@ pub fn puct_scores(children: &[ChildStats], parent_visits: f64, c: f64) -> Vec<f
         .collect()
 }
 
+/// The state of one rollout's depth-first walk.
+struct Walk {
+    /// Take the likeliest action at every step (else draw from the prior).
+    greedy: bool,
+    /// Leave out the diverged prefixes.
+    avoid: bool,
+    /// Nodes visited so far.
+    visited: usize,
+    /// A complete sequence evaluated before, taken if no new one is found.
+    fallback: Option<Vec<Mode>>,
+    /// Whether a diverged prefix was left out.
+    avoided: bool,
+}
+
+/// What a rollout found below a leaf.
+enum Completion {
+    /// A complete legal sequence: a new one, or else one evaluated before.
+    Sequence(Vec<Mode>),
+    /// Every complete legal sequence below begins as a diverged sequence did
+    /// ([`MctsSettings::avoid_diverged_prefixes`]): the leaf is valued 0 without an evaluation.
+    Diverged,
+    /// No complete legal sequence below.
+    None,
+}
+
 /// What one selected leaf needs.
 enum Job {
     /// A value already known (memo, dead end, or a rollout that found no completion).
@@ -303,6 +360,9 @@ pub struct Search<'a> {
     memory: Memory,
     nodes: Vec<Node>,
     memo: HashMap<Vec<Mode>, f64>,
+    /// The first modes of each infeasible evaluated sequence, up to and with the planning step
+    /// where its integrated motion first left the desired one.
+    diverged: HashSet<Vec<Mode>>,
     /// Sequences sent for evaluation in the current round.
     pending: HashSet<Vec<Mode>>,
     rng: ChaCha8Rng,
@@ -316,6 +376,8 @@ pub struct Search<'a> {
     run_time: f64,
     /// Wall time of evaluations [s].
     eval_time: f64,
+    /// Wall time of the per-mode tests run ahead [s].
+    test_time: f64,
     /// Every evaluated sequence with its reward.
     evaluated: Vec<EvaluatedSequence>,
     /// Feasible plans found but not yet returned.
@@ -377,6 +439,7 @@ impl<'a> Search<'a> {
                 exhausted: false,
             }],
             memo: HashMap::new(),
+            diverged: HashSet::new(),
             pending: HashSet::new(),
             stats: SearchStats::default(),
             legal_sums: vec![(0.0, 0); depth + 1],
@@ -384,6 +447,7 @@ impl<'a> Search<'a> {
             rollouts: 0,
             run_time: 0.0,
             eval_time: 0.0,
+            test_time: 0.0,
             evaluated: Vec::new(),
             queue: VecDeque::new(),
             first_feasible: None,
@@ -416,6 +480,29 @@ impl<'a> Search<'a> {
         legal.retain(|&a| !verdicts.fails(chosen.len(), &self.rules.modes[a]));
         self.stats.pruned += before - legal.len();
         legal
+    }
+
+    /// Whether mode `a` may be chosen at planning step `step`: it passes the ADMM's per-mode
+    /// tests there, run now if not known yet, where `test_modes_ahead` (with
+    /// `prune_failed_modes`) asks; else always. A mode that fails counts in `stats.pruned`.
+    fn passes_ahead(&mut self, step: usize, a: usize) -> bool {
+        if !(self.settings.prune_failed_modes && self.settings.test_modes_ahead) {
+            return true;
+        }
+        let t0 = Instant::now();
+        let problem = self.stage.as_ref().unwrap_or(self.problem);
+        let settings = problem.settings();
+        let passes = admm::mode_passes(
+            &problem.task,
+            step,
+            &self.rules.modes[a],
+            &settings.admm,
+            &self.memory,
+            settings.score.angle_allowance(),
+        );
+        self.test_time += t0.elapsed().as_secs_f64();
+        self.stats.pruned += usize::from(!passes);
+        passes
     }
 
     /// The modes on the path from the root to `node`.
@@ -548,7 +635,8 @@ impl<'a> Search<'a> {
     /// Expands a non-terminal leaf; returns the network value, or `None` at a dead end.
     fn expand(&mut self, node: usize) -> Option<f64> {
         let chosen = self.modes_of(node);
-        let legal = self.legal(&chosen);
+        let mut legal = self.legal(&chosen);
+        legal.retain(|&a| self.passes_ahead(chosen.len(), a));
         self.nodes[node].expanded = true;
         self.stats.expanded += 1;
         let depth = self.nodes[node].depth;
@@ -579,37 +667,56 @@ impl<'a> Search<'a> {
     }
 
     /// Completes `chosen` with legal actions drawn from the prior, or the likeliest ones for the
-    /// first `greedy_rollouts` rollouts (without replacement either way, so
-    /// dead ends are backtracked out of), preferring a sequence not evaluated yet. Returns
-    /// `None` if no complete legal sequence exists below (within the node limit).
-    fn rollout(&mut self, chosen: Vec<Mode>) -> Option<Vec<Mode>> {
-        let mut visited = 0;
-        let mut fallback = None;
-        let greedy = self.rollouts < self.settings.greedy_rollouts;
+    /// first `greedy_rollouts` rollouts (without replacement either way, so dead ends are
+    /// backtracked out of), preferring a sequence not evaluated yet and, with
+    /// `avoid_diverged_prefixes`, one that does not begin as an evaluated sequence did up to
+    /// where it left the motion: [`Completion::Diverged`] when every one found does (and the
+    /// walk saw them all), [`Completion::None`] when there is none (within the node limit).
+    fn rollout(&mut self, chosen: Vec<Mode>) -> Completion {
+        let avoid = self.settings.avoid_diverged_prefixes;
+        if avoid && (1..=chosen.len()).any(|l| self.diverged.contains(&chosen[..l])) {
+            return Completion::Diverged;
+        }
+        let mut walk = Walk {
+            greedy: self.rollouts < self.settings.greedy_rollouts,
+            avoid,
+            visited: 0,
+            fallback: None,
+            avoided: false,
+        };
         self.rollouts += 1;
-        let found = self.rollout_from(chosen, greedy, &mut visited, &mut fallback);
-        found.or(fallback)
+        let mut found = self.rollout_from(chosen.clone(), &mut walk);
+        if found.is_none() && walk.fallback.is_none() && walk.avoided {
+            if walk.visited <= self.settings.rollout_node_limit {
+                return Completion::Diverged;
+            }
+            // The walk was cut short: take a completion through a diverged prefix.
+            (walk.avoid, walk.visited) = (false, 0);
+            found = self.rollout_from(chosen, &mut walk);
+        }
+        match found.or(walk.fallback) {
+            Some(sequence) => Completion::Sequence(sequence),
+            None => Completion::None,
+        }
     }
 
-    fn rollout_from(
-        &mut self,
-        chosen: Vec<Mode>,
-        greedy: bool,
-        visited: &mut usize,
-        fallback: &mut Option<Vec<Mode>>,
-    ) -> Option<Vec<Mode>> {
-        *visited += 1;
+    fn rollout_from(&mut self, chosen: Vec<Mode>, walk: &mut Walk) -> Option<Vec<Mode>> {
+        walk.visited += 1;
+        if walk.avoid && self.diverged.contains(&chosen) {
+            walk.avoided = true;
+            return None;
+        }
         if chosen.len() == self.horizon {
             if !self.completes(&chosen) {
                 return None;
             }
             if self.memo.contains_key(&chosen) || self.pending.contains(&chosen) {
-                fallback.get_or_insert(chosen);
+                walk.fallback.get_or_insert(chosen);
                 return None;
             }
             return Some(chosen);
         }
-        if *visited > self.settings.rollout_node_limit {
+        if walk.visited > self.settings.rollout_node_limit {
             return None;
         }
         let mut legal = self.legal(&chosen);
@@ -618,15 +725,18 @@ impl<'a> Search<'a> {
         }
         let mut prior = self.guide(&chosen, &legal).prior;
         while !legal.is_empty() {
-            let pick = self.draw_rollout_action(&prior, greedy);
+            let pick = self.draw_rollout_action(&prior, walk.greedy);
             let a = legal.swap_remove(pick);
             prior.swap_remove(pick);
+            if !self.passes_ahead(chosen.len(), a) {
+                continue;
+            }
             let mut next = chosen.clone();
             next.push(self.rules.modes[a].clone());
-            if let Some(done) = self.rollout_from(next, greedy, visited, fallback) {
+            if let Some(done) = self.rollout_from(next, walk) {
                 return Some(done);
             }
-            if *visited > self.settings.rollout_node_limit {
+            if walk.visited > self.settings.rollout_node_limit {
                 return None;
             }
         }
@@ -681,12 +791,17 @@ impl<'a> Search<'a> {
             return Job::Known(0.0);
         };
         match self.rollout(chosen) {
-            None => {
+            Completion::None => {
                 // No complete legal sequence below this node.
                 self.mark_exhausted(leaf);
                 Job::Known(0.0)
             }
-            Some(seq) => self.job_for(seq, value),
+            Completion::Diverged => {
+                // Not exhausted: its terminal nodes are still evaluated once selected.
+                self.stats.diverged += 1;
+                Job::Known(0.0)
+            }
+            Completion::Sequence(seq) => self.job_for(seq, value),
         }
     }
 
@@ -704,6 +819,18 @@ impl<'a> Search<'a> {
         Job::Evaluate {
             sequence: ContactSequence { modes: sequence },
             floor,
+        }
+    }
+
+    /// Keeps the diverged prefix of an infeasible evaluated sequence: its modes up to the
+    /// planning step of the first step whose pose is off the motion (a pose is the outcome of
+    /// the wrench of the step before).
+    fn note_divergence(&mut self, modes: &[Mode], plan: &ContactPlan) {
+        let e = &plan.evaluation;
+        if let (false, Some(t)) = (e.feasible, e.diverged_at_step) {
+            let step = t.saturating_sub(1) / plan.mode_steps.max(1);
+            self.diverged
+                .insert(modes[..(step + 1).min(modes.len())].to_vec());
         }
     }
 
@@ -782,6 +909,7 @@ impl<'a> Search<'a> {
                         let plan = plans.next().expect("one plan per evaluation job");
                         let r = plan.evaluation.reward;
                         self.memo.insert(sequence.modes.clone(), r);
+                        self.note_divergence(&sequence.modes, &plan);
                         self.evaluated.push(EvaluatedSequence::of(sequence, &plan));
                         if plan.evaluation.feasible {
                             self.feasible += 1;
@@ -902,6 +1030,7 @@ pub fn merged_outcome(
         stats.dead_ends += s.stats.dead_ends;
         stats.memo_hits += s.stats.memo_hits;
         stats.pruned += s.stats.pruned;
+        stats.diverged += s.stats.diverged;
         stats.legal_actions_max = stats.legal_actions_max.max(s.stats.legal_actions_max);
         for (sum, &(a, b)) in sums.iter_mut().zip(&s.legal_sums) {
             sum.0 += a;
@@ -910,9 +1039,10 @@ pub fn merged_outcome(
         times.ik += s.ik_time;
         times.total += s.run_time + s.ik_time;
         times.evaluation += s.eval_time;
+        times.mode_tests += s.test_time;
         evaluated.extend(s.evaluated.iter().cloned());
     }
-    times.search = times.total - times.ik - times.evaluation;
+    times.search = times.total - times.ik - times.evaluation - times.mode_tests;
     stats.legal_actions_by_depth = sums
         .iter()
         .map(|&(s, n)| if n > 0 { s / n as f64 } else { 0.0 })

@@ -130,6 +130,11 @@ pub struct PlanEvaluation {
     /// plan files written before it was recorded).
     #[serde(default)]
     pub path_distance: f64,
+    /// The first step whose integrated pose is more than D_th from the desired one: where the
+    /// plan left the motion (left out when it never did, and in plan files written before it
+    /// was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diverged_at_step: Option<usize>,
     /// Reward in [0, 1].
     pub reward: f64,
     /// The optimiser left a solution (one with the torque balanced, with `require_balance`),

@@ -104,6 +104,7 @@ pub fn score_with_memory(
         error_deg: motion.error.deg(),
         distance: motion.error.distance,
         path_distance: motion.path_distance,
+        diverged_at_step: motion.diverged_at_step,
         reward: r,
         feasible: solved && r > 0.0,
         admm_status: sol.status,
@@ -292,6 +293,8 @@ struct IntegratedMotion {
     /// The largest D along the way: a solution whose torque residual stays large can still end
     /// near the goal by chance.
     path_distance: f64,
+    /// The first step whose D exceeds D_th, if any.
+    diverged_at_step: Option<usize>,
 }
 
 fn integrated_motion(task: &Task, wrenches: &[Wrench], score: &ScoreSettings) -> IntegratedMotion {
@@ -304,15 +307,16 @@ fn integrated_motion(task: &Task, wrenches: &[Wrench], score: &ScoreSettings) ->
         traj.timing.dt,
     );
     let last = poses[n - 1];
-    let path_distance = poses
-        .iter()
-        .zip(&traj.steps)
+    let distances: Vec<f64> = (poses.iter().zip(&traj.steps))
         .map(|(p, s)| PoseError::between(p, &s.pose, score.beta).distance)
-        .fold(0.0, f64::max);
+        .collect();
     IntegratedMotion {
         last,
         error: PoseError::between(&last, &traj.final_pose(), score.beta),
-        path_distance,
+        path_distance: distances.iter().copied().fold(0.0, f64::max),
+        diverged_at_step: distances
+            .iter()
+            .position(|d| d.is_nan() || *d > score.threshold),
     }
 }
 
@@ -358,6 +362,29 @@ fn plan_of(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_motion_leaves_the_desired_one_where_a_held_object_first_falls_behind() {
+        // A wrench that cancels gravity holds the object at its start pose, so D at step k is
+        // that of the start against the desired pose there: the first step where the desired
+        // motion is more than D_th from where it began.
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/primitives/SC.toml");
+        let task = crate::scenario::Scenario::load(&path).unwrap().problem.task;
+        let score = ScoreSettings::default();
+        let hold = Wrench {
+            force: -GRAVITY * task.object.mass,
+            torque: Vector3::zeros(),
+        };
+        let motion = integrated_motion(&task, &vec![hold; task.trajectory.len()], &score);
+        let expected = (task.trajectory.steps.iter()).position(|s| {
+            let moved = (s.pose.translation.vector - task.start.translation.vector).norm();
+            moved + score.beta * s.pose.rotation.angle_to(&task.start.rotation) > score.threshold
+        });
+        assert!(expected.is_some_and(|k| k > 1), "{expected:?}");
+        assert_eq!(motion.diverged_at_step, expected);
+        assert!(motion.path_distance > score.threshold);
+    }
 
     #[test]
     fn reward_ends() {

@@ -287,6 +287,8 @@ fn the_first_rollout_takes_the_likeliest_action_at_every_step() {
             budget: 3,
             seed,
             greedy_rollouts,
+            // Its modes fail the ADMM's tests: tested ahead, none would be evaluated.
+            test_modes_ahead: false,
             ..MctsSettings::default()
         };
         let o = plan(&task, &PreferHigh, &s);

@@ -38,6 +38,7 @@ use layout::Layout;
 use nalgebra::{Point2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
+use verdicts::ModeTest;
 use zstep::SubproblemFailure;
 
 /// ADMM settings, the `[planner.admm]` table of a scenario.
@@ -372,6 +373,55 @@ pub fn solve(
         (false, _) => {}
     }
     assemble(task, &admm.layout, iterate, status, trace)
+}
+
+/// The ADMM's per-mode tests run on mode index `m` with `regions` alone, before any sequence
+/// through it is solved: forces that meet the z-update's constraints exist ([`forces`]) and,
+/// with the torque test on and a finite `allowance` (as in [`solve`]), the regions can give the
+/// torque the motion needs closely enough ([`relaxation`]). Each holds whatever the rest of the
+/// sequence is, so a mode that fails one makes every sequence through it infeasible. Verdicts
+/// are read from `memory` and the new ones kept there; a test that fails numerically counts as
+/// passed. Returns whether the mode passes.
+pub fn mode_passes(
+    task: &Task,
+    m: usize,
+    regions: &[usize],
+    settings: &AdmmSettings,
+    memory: &Memory,
+    allowance: f64,
+) -> bool {
+    let verdicts = &memory.modes;
+    let known = |test| verdicts.get(test, m, regions);
+    let torque = settings.torque_test && allowance.is_finite();
+    let (forces_known, torque_known) = (known(ModeTest::Forces), known(ModeTest::Torque));
+    if forces_known == Some(false) || torque_known == Some(false) {
+        return false;
+    }
+    if forces_known.is_some() && (torque_known.is_some() || !torque) {
+        return true;
+    }
+    // The mode throughout: its steps get its slots, as in any sequence through it.
+    let seq = ContactSequence {
+        modes: vec![regions.to_vec(); task.trajectory.modes()],
+    };
+    let layout = Layout::new(task, &seq);
+    let steps = forces::mode_steps(task, &layout, m);
+    let fails = |test, verdict: Result<bool, SubproblemFailure>| {
+        verdict.is_ok_and(|v| {
+            verdicts.insert(test, m, regions, v);
+            !v
+        })
+    };
+    if forces_known.is_none()
+        && fails(
+            ModeTest::Forces,
+            zstep::forces_exist(task, &layout, steps.clone(), settings),
+        )
+    {
+        return false;
+    }
+    let test = || relaxation::torque_within_reach(task, &layout, steps, settings, allowance, None);
+    !(torque && torque_known.is_none() && fails(ModeTest::Torque, test()))
 }
 
 /// What stays fixed during a run: the task, its variable layout and the settings.

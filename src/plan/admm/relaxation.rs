@@ -67,7 +67,7 @@ pub(crate) fn learn(
                 mode_steps(task, layout, m),
                 settings,
                 allowance,
-                errors,
+                Some(errors),
             ),
         };
         // A numerical failure (or a mode without forces, the force test's business) teaches
@@ -84,14 +84,15 @@ pub(crate) fn learn(
 
 /// Whether the steps `steps` of one mode may apply torques close enough to the desired ones
 /// (module doc); `Ok(false)` when the relaxation proves they cannot. `errors`: torque errors
-/// per step that some forces and locations meeting the constraints give.
+/// per step that some forces and locations meeting the constraints give, if any are known
+/// (`None`: the relaxation is solved from the middle step on).
 pub(crate) fn torque_within_reach(
     task: &Task,
     layout: &Layout,
     steps: std::ops::Range<usize>,
     settings: &AdmmSettings,
     allowance: f64,
-    errors: &[Vector3<f64>],
+    errors: Option<&[Vector3<f64>]>,
 ) -> Result<bool, SubproblemFailure> {
     // The last step's wrench is not integrated.
     let steps = steps.start..steps.end.min(task.trajectory.len().saturating_sub(1));
@@ -105,7 +106,7 @@ pub(crate) fn torque_within_reach(
     let bound = SAFETY * anisotropy * 16.0 * allowance * largest / (window * window);
     // A mode fails only on finite numbers above the bound: NaN or an infinite error passes.
     let beyond = |x: f64| x.is_finite() && x > bound;
-    if !steps.clone().all(|t| beyond(errors[t].norm())) {
+    if errors.is_some_and(|e| !steps.clone().all(|t| beyond(e[t].norm()))) {
         return Ok(true);
     }
     // The closest errors, the middle step's first: most modes pass there. The other steps'
