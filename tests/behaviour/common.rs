@@ -40,6 +40,37 @@ pub fn scenario_file(tag: &str, text: &str) -> PathBuf {
     path
 }
 
+/// Sliding +y with only finger 2 (based on the +x side), which reaches +x, +y and the top:
+/// none of them can push the cube toward +y, so no sequence is feasible.
+pub fn hopeless_slide() -> Problem {
+    let text = "[[fingers.base]]\nposition_m = [-0.6, 0.0, 0.32]\n\
+                [[fingers.base]]\nposition_m = [0.0506, 0.0, 0.32]\nyaw_deg = 180.0\n\
+                [motion]\n[[motion.segment]]\nprimitive = \"S\"\n";
+    Scenario::load(&scenario_file("hopeless_slide", text))
+        .unwrap()
+        .problem
+}
+
+/// Every complete legal sequence of `problem`, by depth-first enumeration of its rules.
+pub fn legal_sequences(problem: &Problem) -> Vec<Vec<dexplan::plan::modes::Mode>> {
+    use dexplan::plan::modes::{Mode, ModeRules};
+    fn walk(rules: &ModeRules, prefix: &mut Vec<Mode>, out: &mut Vec<Vec<Mode>>) {
+        if prefix.len() == rules.depth() {
+            out.push(prefix.clone());
+            return;
+        }
+        for a in rules.legal(prefix) {
+            prefix.push(rules.modes[a].clone());
+            walk(rules, prefix, out);
+            prefix.pop();
+        }
+    }
+    let rules = ModeRules::new(&problem.task, problem.reachability());
+    let mut all = Vec::new();
+    walk(&rules, &mut Vec::new(), &mut all);
+    all
+}
+
 /// Runs the dexplan binary in the repository root.
 pub fn dexplan(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_dexplan"))

@@ -4,7 +4,6 @@
 
 use crate::common;
 
-use dexplan::plan::Problem;
 use dexplan::plan::mcts::{
     ChildStats, MctsSettings, Search, SearchOutcome, SearchStatus, puct_best,
 };
@@ -50,42 +49,10 @@ fn puct_picks_the_known_best_child() {
     assert_eq!(puct_best(&fresh[..1].repeat(3), 0.0, 0.5), vec![0, 1, 2]);
 }
 
-/// Sliding +y with only finger 2 (based on the +x side), which reaches +x, +y and the top:
-/// none of them can push the cube toward +y, so no sequence is feasible.
-fn hopeless_slide() -> Problem {
-    let text = "[[fingers.base]]\nposition_m = [-0.6, 0.0, 0.32]\n\
-                [[fingers.base]]\nposition_m = [0.0506, 0.0, 0.32]\nyaw_deg = 180.0\n\
-                [motion]\n[[motion.segment]]\nprimitive = \"S\"\n";
-    Scenario::load(&common::scenario_file("hopeless_slide", text))
-        .unwrap()
-        .problem
-}
-
-/// Every complete legal sequence of `problem`.
-fn legal_sequences(problem: &Problem) -> Vec<Vec<Mode>> {
-    let rules = ModeRules::new(&problem.task, problem.reachability());
-    let mut all = Vec::new();
-    all_sequences(&rules, &mut Vec::new(), &mut all);
-    all
-}
-
-/// Every complete legal sequence, by depth-first enumeration of the rules.
-fn all_sequences(rules: &ModeRules, prefix: &mut Vec<Mode>, out: &mut Vec<Vec<Mode>>) {
-    if prefix.len() == rules.depth() {
-        out.push(prefix.clone());
-        return;
-    }
-    for a in rules.legal(prefix) {
-        prefix.push(rules.modes[a].clone());
-        all_sequences(rules, prefix, out);
-        prefix.pop();
-    }
-}
-
 #[test]
 fn the_memo_evaluates_every_legal_sequence_exactly_once() {
-    let task = hopeless_slide();
-    let all = legal_sequences(&task);
+    let task = common::hopeless_slide();
+    let all = common::legal_sequences(&task);
     assert!(all.len() > 5 && all.len() < 200, "{} sequences", all.len());
     let settings = MctsSettings {
         budget: 1000,
@@ -111,8 +78,8 @@ fn the_memo_evaluates_every_legal_sequence_exactly_once() {
 
 #[test]
 fn modes_that_failed_a_test_end_a_hopeless_search_early() {
-    let task = hopeless_slide();
-    let all = legal_sequences(&task);
+    let task = common::hopeless_slide();
+    let all = common::legal_sequences(&task);
     let settings = MctsSettings {
         budget: 1000,
         ..MctsSettings::default()
@@ -131,7 +98,7 @@ fn modes_that_failed_a_test_end_a_hopeless_search_early() {
 #[test]
 fn the_budget_ends_a_hopeless_search() {
     let o = plan(
-        &hopeless_slide(),
+        &common::hopeless_slide(),
         &Uniform,
         &MctsSettings {
             budget: 4,
@@ -263,7 +230,7 @@ impl PolicyValue for PreferHigh {
 #[test]
 fn the_first_rollout_takes_the_likeliest_action_at_every_step() {
     // Nothing is feasible, so the search goes on past its first rollout.
-    let task = hopeless_slide();
+    let task = common::hopeless_slide();
     let rules = ModeRules::new(&task.task, task.reachability());
     // The likeliest completion by hand: at every step the legal mode with the largest region
     // sum, the earliest of the tied ones.
@@ -312,7 +279,7 @@ fn pruning_by_failed_mode_tests_never_loses_a_feasible_sequence() {
     // Every legal sequence of a slide scored one by one, then a pruned search run to the end:
     // it must find every feasible one of them.
     let task = common::primitive("S");
-    let all = legal_sequences(&task);
+    let all = common::legal_sequences(&task);
     assert!(all.len() < 2000, "{} sequences", all.len());
     let feasible: HashSet<Vec<Mode>> = all
         .iter()

@@ -6,42 +6,11 @@ use crate::common;
 use dexplan::plan::Problem;
 use dexplan::plan::admm::{AdmmStatus, Memory, mode_passes};
 use dexplan::plan::mcts::{MctsSettings, SearchOutcome, SearchStatus};
-use dexplan::plan::modes::{Mode, ModeRules};
 use dexplan::plan::policy::Uniform;
 use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
 use dexplan::plan::stages::plan;
 use dexplan::scenario::Scenario;
-
-/// Every complete legal sequence of `problem`, in the rules' order.
-fn legal_sequences(problem: &Problem) -> Vec<Vec<Mode>> {
-    fn walk(rules: &ModeRules, prefix: &mut Vec<Mode>, out: &mut Vec<Vec<Mode>>) {
-        if prefix.len() == rules.depth() {
-            out.push(prefix.clone());
-            return;
-        }
-        for a in rules.legal(prefix) {
-            prefix.push(rules.modes[a].clone());
-            walk(rules, prefix, out);
-            prefix.pop();
-        }
-    }
-    let rules = ModeRules::new(&problem.task, problem.reachability());
-    let mut all = Vec::new();
-    walk(&rules, &mut Vec::new(), &mut all);
-    all
-}
-
-/// Sliding +y with only finger 2 (based on the +x side), which reaches +x, +y and the top:
-/// none of them can push the cube toward +y, so no sequence is feasible.
-fn hopeless_slide() -> Problem {
-    let text = "[[fingers.base]]\nposition_m = [-0.6, 0.0, 0.32]\n\
-                [[fingers.base]]\nposition_m = [0.0506, 0.0, 0.32]\nyaw_deg = 180.0\n\
-                [motion]\n[[motion.segment]]\nprimitive = \"S\"\n";
-    Scenario::load(&common::scenario_file("ahead_hopeless_slide", text))
-        .unwrap()
-        .problem
-}
 
 /// A curved slide, then a straight one.
 fn composite() -> Problem {
@@ -64,7 +33,7 @@ fn a_mode_failing_a_test_alone_is_one_the_admm_rejects_in_every_sequence() {
     // own. A sequence with a failing mode must be infeasible, and a sequence the ADMM rejects
     // before any iteration must have one.
     let problem = common::primitive("S");
-    let all = legal_sequences(&problem);
+    let all = common::legal_sequences(&problem);
     let every = (all.len() / 150).max(1);
     let settings = problem.settings();
     let (memory, allowance) = (Memory::default(), settings.score.angle_allowance());
@@ -122,7 +91,7 @@ fn a_search_testing_modes_ahead_spends_no_evaluation_on_a_rejected_sequence() {
     // A task with no feasible sequence (every legal one is evaluated or pruned), and one with.
     for (task, status) in [
         (
-            hopeless_slide as fn() -> Problem,
+            common::hopeless_slide as fn() -> Problem,
             SearchStatus::NoLegalSequence,
         ),
         (composite, SearchStatus::Found),
