@@ -1,7 +1,9 @@
-//! `collect` and `train`.
+//! `collect`, `train` and `calibrate`.
 
 use super::progress_bar;
-use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train};
+use dexplan::commands::learning::{
+    CalibrateCommand, CollectCommand, TrainCommand, calibrate, collect, train,
+};
 use dexplan::learn::features::GoalEncoding;
 use dexplan::learn::{self, CollectSettings, NetConfig, TrainSettings};
 use dexplan::motion::Primitive;
@@ -158,6 +160,46 @@ impl TrainArgs {
             }
         })?;
         print!("{report}");
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// `dexplan calibrate`.
+#[derive(clap::Args)]
+pub struct CalibrateArgs {
+    /// Model file.
+    #[arg(long, default_value = "assets/models/sc96.json")]
+    model: PathBuf,
+    /// Dataset files from `collect` on tasks the model was not trained on (repeat or
+    /// comma-separate for several).
+    #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
+    data: Vec<PathBuf>,
+    /// Write the Markdown report here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl CalibrateArgs {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let files: Vec<String> = self.data.iter().map(|p| p.display().to_string()).collect();
+        let mut command = format!(
+            "dexplan calibrate --model {} --data {}",
+            self.model.display(),
+            files.join(",")
+        );
+        if let Some(out) = &self.out {
+            command += &format!(" --out {}", out.display());
+        }
+        let measured = calibrate(&CalibrateCommand {
+            model: self.model,
+            data: self.data,
+            out: self.out.clone(),
+            command,
+        })?;
+        print!("{measured}");
+        if let Some(out) = &self.out {
+            println!("report written to {}", out.display());
+        }
         Ok(ExitCode::SUCCESS)
     }
 }

@@ -52,6 +52,10 @@ enum Command {
     /// Trains the value classifier and the policy-value network on a dataset and writes the
     /// model file, printing each epoch's losses and accuracy.
     Train(learning::TrainArgs),
+    /// Measures how well a model's value classifier matches searches it was not trained on:
+    /// per data file and task length the positive share, mean probability, Brier score,
+    /// calibration error, log loss and gate accuracy, then a reliability table
+    Calibrate(learning::CalibrateArgs),
     /// Runs a campaign: variants of a base task or suite drawn from the campaign file's
     /// distributions (over the task and, apart, over the simulated world), each planned and
     /// executed; one JSON line per variant as it finishes, then the report with success rates
@@ -79,6 +83,7 @@ impl Cli {
             Command::Table3(a) => a.run(),
             Command::Collect(a) => a.run(),
             Command::Train(a) => a.run(),
+            Command::Calibrate(a) => a.run(),
             Command::Table1(a) => a.run(),
             Command::Campaign(a) => a.run(),
             Command::Merge(a) => a.run(),

@@ -1,7 +1,11 @@
-//! `collect` and `train`: self-play data from the search, and the networks trained on it.
+//! `collect`, `train` and `calibrate`: self-play data from the search, the networks trained
+//! on it, and how well the classifier's probabilities match held-out searches.
 
 use super::CommandError;
-use crate::learn::{self, CollectSettings, Dataset, EpochLog, Model, TaskRecord, TrainSettings};
+use crate::learn::calibration::{Calibration, calibrate as measure};
+use crate::learn::{
+    self, CollectSettings, Dataset, EpochLog, Learned, Model, TaskRecord, TrainSettings,
+};
 use std::fmt;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -174,5 +178,44 @@ impl fmt::Display for TrainReport {
             self.wall_s,
             self.out.display()
         )
+    }
+}
+
+/// What `calibrate` does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrateCommand {
+    /// The model file.
+    pub model: PathBuf,
+    /// The dataset files (tasks the model was not trained on).
+    pub data: Vec<PathBuf>,
+    /// Where the Markdown report goes (none: only the returned measurements).
+    pub out: Option<PathBuf>,
+    /// The command line, for the report.
+    pub command: String,
+}
+
+/// Measures the model's classifier on every sample of the datasets and writes the report.
+pub fn calibrate(c: &CalibrateCommand) -> Result<Calibration, CommandError> {
+    let model = Learned::new(Model::load(&c.model)?, "trained")?;
+    let datasets = c
+        .data
+        .iter()
+        .map(|p| Dataset::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let measured = measure(&model, &datasets)?;
+    if let Some(out) = &c.out {
+        let text = crate::report::calibration::markdown(
+            &measured,
+            &c.model.display().to_string(),
+            &c.command,
+        );
+        super::write_file(out, &text)?;
+    }
+    Ok(measured)
+}
+
+impl fmt::Display for Calibration {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&crate::report::calibration::table(self))
     }
 }

@@ -6,6 +6,7 @@
 //! `model` (files and the guide), `data` (collection, optionally guided by a model) and `train`
 //! (which reads data and writes models).
 
+pub mod calibration;
 pub mod data;
 pub mod error;
 pub mod features;

@@ -1,6 +1,7 @@
 //! Result reports: the paper's tables side by side with dexplan's own measurements.
 
 pub mod baseline;
+pub mod calibration;
 pub mod campaign;
 pub mod cross;
 pub mod paper;

@@ -45,11 +45,11 @@ pub fn markdown(
     }
     let _ = writeln!(
         s,
-        "| T | guide | success | proved infeasible | paper | evals avg / worst | paper | time avg / worst [s] | paper [s] | error avg [cm, °] | paper | error worst [cm, °] | paper | IK [s] | seeds passed over |"
+        "| T | guide | success | proved infeasible | paper | evals avg / worst | paper | evals avg of successes | time avg / worst [s] | paper [s] | error avg [cm, °] | paper | error worst [cm, °] | paper | IK [s] | seeds passed over |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let mut groups: Vec<(usize, String)> = Vec::new();
     for r in runs {
@@ -83,12 +83,17 @@ pub fn markdown(
             .iter()
             .filter(|r| r.run.status == SearchStatus::NoLegalSequence)
             .count();
+        let found: Vec<usize> = (these.iter())
+            .filter(|r| r.run.status == SearchStatus::Found)
+            .map(|r| r.run.evaluations)
+            .collect();
         let cells = RowCells {
             t,
             model: &model,
             ik,
             skipped,
             proved,
+            found_evals: found.iter().sum::<usize>() as f64 / found.len().max(1) as f64,
         };
         let p = paper
             .table1
@@ -192,13 +197,15 @@ struct RowCells<'a> {
     skipped: usize,
     /// Runs that ended with no sequence left that could be feasible.
     proved: usize,
+    /// Average evaluations of the successful runs (0 without one).
+    found_evals: f64,
 }
 
 /// One length and guide's row.
 fn row(c: &RowCells, m: &Summary, p: Option<&Table1Row>) -> String {
     let na = || "–".to_string();
     format!(
-        "| {} | {} | {}/{} | {} | {} | {:.2} / {} | {} | {:.2} / {:.2} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} | {:.2} | {} |",
+        "| {} | {} | {}/{} | {} | {} | {:.2} / {} | {} | {:.2} | {:.2} / {:.2} | {} | {:.2}, {:.2} | {} | {:.2}, {:.2} | {} | {:.2} | {} |",
         c.t,
         c.model,
         m.success,
@@ -211,6 +218,7 @@ fn row(c: &RowCells, m: &Summary, p: Option<&Table1Row>) -> String {
             "{} / {}",
             p.metrics.evals_avg, p.metrics.evals_worst
         )),
+        c.found_evals,
         m.time_avg,
         m.time_worst,
         p.map_or_else(na, |p| format!(

@@ -10,6 +10,7 @@ mod admm_stall;
 mod admm_statuses;
 mod admm_torque_test;
 mod campaign_shards;
+mod classifier_calibration;
 mod data_collection;
 mod desired_wrench;
 mod diverged_prefixes;
