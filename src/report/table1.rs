@@ -235,3 +235,48 @@ fn row(c: &RowCells, m: &Summary, p: Option<&Table1Row>) -> String {
         c.skipped,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::Constraints;
+
+    fn run(status: SearchStatus, evaluations: usize) -> Table1Run {
+        Table1Run {
+            segments: 2,
+            steps: 96,
+            model: "untrained".into(),
+            motion_seed: 0,
+            ik_s: 0.0,
+            run: Run {
+                constraints: Constraints::Scenario,
+                task: "t".into(),
+                seed: 0,
+                status,
+                evaluations,
+                time_s: 0.1,
+                error_cm: 0.1,
+                error_deg: 0.1,
+            },
+        }
+    }
+
+    #[test]
+    fn the_successes_column_averages_found_runs_only() {
+        // Found in 1 and 3, proved infeasible in 0, out of budget at 50: all four average 13.50,
+        // the two found 2.00.
+        let runs = [
+            run(SearchStatus::Found, 1),
+            run(SearchStatus::Found, 3),
+            run(SearchStatus::NoLegalSequence, 0),
+            run(SearchStatus::BudgetExhausted, 50),
+        ];
+        let text = markdown(&runs, &[], &Table1Settings::default(), "", "test");
+        let row = text.lines().find(|l| l.starts_with("| 96 |")).unwrap();
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(cells[3], "2/4");
+        assert_eq!(cells[4], "1", "proved infeasible");
+        assert_eq!(cells[6], "13.50 / 50");
+        assert_eq!(cells[8], "2.00", "{row}");
+    }
+}
