@@ -417,6 +417,14 @@ impl fmt::Display for PlanReport {
             s.legal_actions_mean,
             s.legal_actions_max
         )?;
+        if let (SearchStatus::BudgetExhausted, Some(left)) = (o.status, o.sequences_left) {
+            writeln!(
+                f,
+                "  {} complete legal sequences not evaluated nor through a mode that failed a test: --budget {} is enough to settle this search",
+                count(left),
+                count(left + o.evaluations as f64)
+            )?;
+        }
         if let Some(p) = &o.plan {
             let e = &p.evaluation;
             writeln!(
@@ -435,5 +443,13 @@ impl fmt::Display for PlanReport {
             )?;
         }
         write!(f, "{}", self.written)
+    }
+}
+
+/// A count as an integer, or in scientific notation from 10¹² on.
+fn count(x: f64) -> String {
+    match x < 1e12 {
+        true => format!("{x:.0}"),
+        false => format!("{x:.2e}"),
     }
 }

@@ -213,6 +213,11 @@ pub struct SearchOutcome {
     pub stats: SearchStats,
     /// Every evaluated sequence with its reward, in evaluation order.
     pub evaluated: Vec<EvaluatedSequence>,
+    /// Complete legal sequences the search neither evaluated nor ruled out by a failed per-mode
+    /// test: at most this many more evaluations settle it (find a feasible one or prove none
+    /// is). None for a staged search.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sequences_left: Option<f64>,
 }
 
 /// A sequence the search evaluated.
@@ -950,6 +955,20 @@ impl<'a> Search<'a> {
         merged_outcome(&[self], status, plan)
     }
 
+    /// The complete legal sequences through no mode that failed a per-mode test (with
+    /// `prune_failed_modes`), less those evaluated.
+    fn sequences_left(&self) -> f64 {
+        let prune = self.settings.prune_failed_modes;
+        let passes = |n: usize, mode: &Mode| !prune || !self.memory.modes.fails(n, mode);
+        let total = self
+            .rules
+            .count_complete(|n, a| passes(n, &self.rules.modes[a]));
+        let evaluated = (self.memo.keys())
+            .filter(|seq| seq.iter().enumerate().all(|(n, m)| passes(n, m)))
+            .count();
+        (total - evaluated as f64).max(0.0)
+    }
+
     /// The evaluated plan with the smallest D so far.
     pub fn best_plan(&self) -> Option<&ContactPlan> {
         self.best.as_ref()
@@ -1056,5 +1075,9 @@ pub fn merged_outcome(
         times,
         stats,
         evaluated,
+        sequences_left: match searches {
+            [one] if one.stage.is_none() && one.prefix.is_empty() => Some(one.sequences_left()),
+            _ => None,
+        },
     }
 }

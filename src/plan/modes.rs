@@ -230,6 +230,28 @@ impl ModeRules {
         }
     }
 
+    /// The number of complete legal sequences whose every mode `keep(n, a)` accepts at its
+    /// planning step n (a forward count over the steps: the rules look back one mode only).
+    /// A float, exact below 2⁵³, as the count of a long motion is astronomical.
+    pub fn count_complete(&self, keep: impl Fn(usize, usize) -> bool) -> f64 {
+        let k = self.modes.len();
+        let mut ways: Vec<f64> = Vec::new();
+        for n in 0..self.depth() {
+            ways = (0..k)
+                .map(|a| match (self.allowed[n][a] && keep(n, a), n) {
+                    (false, _) => 0.0,
+                    (true, 0) => 1.0,
+                    (true, _) => (0..k)
+                        .filter(|&p| ways[p] > 0.0)
+                        .filter(|&p| self.transition_allowed(&self.modes[p], &self.modes[a], n))
+                        .map(|p| ways[p])
+                        .sum(),
+                })
+                .collect();
+        }
+        ways.iter().sum()
+    }
+
     /// The legal actions (indices into [`ModeRules::modes`]) after the modes chosen so far.
     pub fn legal(&self, chosen: &[Mode]) -> Vec<usize> {
         let n = chosen.len();

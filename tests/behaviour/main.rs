@@ -38,6 +38,7 @@ mod robust_selection;
 mod rolling_tips;
 mod same_seed_same_output;
 mod scenario_errors;
+mod sequences_left;
 mod sim_backends;
 mod sim_cli;
 mod staged_search;
