@@ -880,7 +880,7 @@ impl<'a> Search<'a> {
                 return None;
             }
             if self.evaluated.len() >= budget {
-                self.end = Some(SearchStatus::BudgetExhausted);
+                self.end = Some(self.budget_end());
                 continue;
             }
             // Select up to `threads` leaves that need evaluations.
@@ -955,6 +955,16 @@ impl<'a> Search<'a> {
         merged_outcome(&[self], status, plan)
     }
 
+    /// How a search that has used its budget ends: `NoLegalSequence` when nothing is left to
+    /// evaluate (every complete legal sequence evaluated or through a failed mode, so none is
+    /// feasible; only an unstaged search counts them), else `BudgetExhausted`.
+    fn budget_end(&self) -> SearchStatus {
+        match self.stage.is_none() && self.prefix.is_empty() && self.sequences_left() == 0.0 {
+            true => SearchStatus::NoLegalSequence,
+            false => SearchStatus::BudgetExhausted,
+        }
+    }
+
     /// The complete legal sequences through no mode that failed a per-mode test (with
     /// `prune_failed_modes`), less those evaluated.
     fn sequences_left(&self) -> f64 {
@@ -967,6 +977,12 @@ impl<'a> Search<'a> {
             .filter(|seq| seq.iter().enumerate().all(|(n, m)| passes(n, m)))
             .count();
         (total - evaluated as f64).max(0.0)
+    }
+
+    /// How the search ended, if it has: `Found` is not among these (a search goes on past
+    /// its first plan when asked), only the budget or having nothing left.
+    pub fn ended(&self) -> Option<SearchStatus> {
+        self.end
     }
 
     /// The evaluated plan with the smallest D so far.

@@ -84,7 +84,10 @@ impl<'a> StagedSearch<'a> {
             let (stage, search) = &mut self.searches[top];
             let stage = *stage;
             search.allow(search.evaluations() + left);
-            match search.next_feasible() {
+            let found = search.next_feasible();
+            // A stage with nothing left to evaluate is done, whatever the budget.
+            let settled = search.ended() == Some(SearchStatus::NoLegalSequence);
+            match found {
                 Some(plan) if stage == last => {
                     self.first.get_or_insert_with(|| plan.clone());
                     return Some(plan);
@@ -100,7 +103,7 @@ impl<'a> StagedSearch<'a> {
                     self.searches.push((stage + 1, next));
                     self.stack.push(self.searches.len() - 1);
                 }
-                None if self.evaluations() >= self.settings.budget => {
+                None if !settled && self.evaluations() >= self.settings.budget => {
                     self.end = Some(SearchStatus::BudgetExhausted);
                 }
                 None => {

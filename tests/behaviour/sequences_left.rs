@@ -1,7 +1,7 @@
 //! A search out of budget says how many complete legal sequences it has neither evaluated nor
 //! ruled out: the forward count of the rules matches a depth-first enumeration of them, and a
 //! search given that many more evaluations settles (here, proves a hopeless slide infeasible)
-//! within them.
+//! within them, also when its budget ends with the last sequence left.
 
 use crate::common;
 
@@ -57,4 +57,9 @@ fn the_sequences_left_are_enough_to_settle_the_search() {
     assert_eq!(settled.status, SearchStatus::NoLegalSequence);
     assert!(settled.evaluations as f64 <= 2.0 + left);
     assert_eq!(settled.sequences_left, Some(0.0));
+    // A budget of exactly the evaluations that settle it: the last one leaves nothing to
+    // evaluate, which proves the slide infeasible, not merely out of budget.
+    let exact = plan(&problem, &Uniform, &settings(settled.evaluations));
+    assert_eq!(exact.status, SearchStatus::NoLegalSequence);
+    assert_eq!(exact.evaluations, settled.evaluations);
 }
