@@ -39,6 +39,11 @@ pub fn non_negative(field: &str, v: f64) -> Result<(), Invalid> {
     require(field, v, v >= 0.0, "must not be negative")
 }
 
+/// `v` must be a finite number in [0, 1].
+pub fn unit_interval(field: &str, v: f64) -> Result<(), Invalid> {
+    require(field, v, (0.0..=1.0).contains(&v), "must be in [0, 1]")
+}
+
 /// A count that must be at least 1.
 pub fn at_least_one(field: &str, n: usize) -> Result<(), Invalid> {
     if n >= 1 {

@@ -58,6 +58,9 @@ pub struct Table1Args {
     /// Evaluation budget.
     #[arg(long, default_value_t = 50)]
     budget: usize,
+    /// Searches per task and guide, with search seeds 0, 1, … (each a run of the table).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    search_seeds: u16,
     /// Tasks planned in parallel.
     #[arg(long, default_value_t = 2)]
     workers: usize,
@@ -86,6 +89,7 @@ impl Table1Args {
                 budget: self.budget,
                 workers: self.workers,
                 stage_segments: self.stage_segments,
+                search_seeds: usize::from(self.search_seeds),
                 ..Table1Settings::default()
             },
             out: self.out,

@@ -38,6 +38,10 @@ pub struct Table1Settings {
     /// Segments per stage of a staged search (`[planner.mcts] stage_segments`); `None`: the
     /// base scenario's.
     pub stage_segments: Option<usize>,
+    /// Searches per task and guide, with search seeds 0, 1, … (the paper's table: 1). Each is
+    /// a run of the table: with a few, a guide's average no longer hangs on the luck of one
+    /// seed's random tie-breaks and draws.
+    pub search_seeds: usize,
 }
 
 impl Default for Table1Settings {
@@ -51,6 +55,7 @@ impl Default for Table1Settings {
             budget: 50,
             workers: 2,
             stage_segments: None,
+            search_seeds: 1,
         }
     }
 }
@@ -196,7 +201,7 @@ pub fn run_table1(
         .collect()
 }
 
-/// One test task planned by every guide (search seed 0, one evaluation at a time).
+/// One test task planned by every guide with every search seed (one evaluation at a time).
 fn plan_test_task(
     settings: &Table1Settings,
     guides: &[NamedGuide],
@@ -205,18 +210,18 @@ fn plan_test_task(
 ) -> Vec<Table1Run> {
     let problem = &task.problem;
     let base = &problem.settings().mcts;
-    let mcts = MctsSettings {
-        budget: settings.budget,
-        seed: 0,
-        threads: 1,
-        stage_segments: settings.stage_segments.unwrap_or(base.stage_segments),
-        ..base.clone()
-    };
-    guides
-        .iter()
-        .map(|g| {
+    let mut runs = Vec::new();
+    for seed in 0..settings.search_seeds.max(1) as u64 {
+        let mcts = MctsSettings {
+            budget: settings.budget,
+            seed,
+            threads: 1,
+            stage_segments: settings.stage_segments.unwrap_or(base.stage_segments),
+            ..base.clone()
+        };
+        for g in guides {
             let o = plan(problem, g.guide, &mcts);
-            Table1Run {
+            runs.push(Table1Run {
                 segments,
                 steps: problem.task.trajectory.len(),
                 model: g.name.to_string(),
@@ -225,13 +230,14 @@ fn plan_test_task(
                 run: Run::of(
                     Constraints::Scenario,
                     &problem.task.name,
-                    0,
+                    seed,
                     &o,
                     o.times.total - o.times.ik,
                 ),
-            }
-        })
-        .collect()
+            });
+        }
+    }
+    runs
 }
 
 #[cfg(test)]
@@ -261,5 +267,41 @@ mod tests {
             .take(2)
             .collect();
         assert_eq!(held_apart, expected);
+    }
+
+    #[test]
+    fn every_search_seed_is_a_run_of_its_own() {
+        let settings = Table1Settings {
+            segments: vec![2],
+            tasks: 1,
+            workers: 1,
+            budget: 5,
+            search_seeds: 3,
+            ..Table1Settings::default()
+        };
+        let sets = test_tasks(&settings).unwrap();
+        let guide = crate::plan::policy::Uniform;
+        let guides = [NamedGuide {
+            name: "untrained",
+            guide: &guide,
+        }];
+        let runs = run_table1(&settings, &sets, &guides, &mut |_| {});
+        let seeds: Vec<u64> = runs.iter().map(|r| r.run.seed).collect();
+        assert_eq!(seeds, [0, 1, 2]);
+        // Each run is the search with its seed, planned on its own.
+        let problem = &sets[0].tasks[0].problem;
+        for r in &runs {
+            let alone = plan(
+                problem,
+                &guide,
+                &MctsSettings {
+                    budget: 5,
+                    seed: r.run.seed,
+                    ..problem.settings().mcts.clone()
+                },
+            );
+            assert_eq!(r.run.evaluations, alone.evaluations);
+            assert_eq!(r.run.status, alone.status);
+        }
     }
 }

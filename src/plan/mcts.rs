@@ -1,5 +1,5 @@
 //! PVMCTS (paper III-A, SPEC §4): a tree over contact-mode sequences, PUCT selection guided by
-//! a [`PolicyValue`], leaves valued by max(value, reward of a rollout), a memo so no sequence
+//! a [`PolicyValue`], leaves valued by max(κ·value, reward of a rollout), a memo so no sequence
 //! is evaluated twice, and a stop at the first feasible sequence or the evaluation budget.
 //!
 //! Each round selects up to `threads` leaves (virtual loss keeps them apart), evaluates their
@@ -15,7 +15,7 @@ use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, intermediate_goal}
 use crate::plan::score::score_with_memory;
 use crate::plan::sequence::ContactSequence;
 use crate::pool;
-use crate::settings::{Invalid, at_least_one, non_negative};
+use crate::settings::{Invalid, at_least_one, non_negative, unit_interval};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -78,6 +78,16 @@ pub struct MctsSettings {
     /// nodes are still evaluated if the search selects them, so nothing is proved infeasible
     /// this way). Off, a rollout may repeat them and vary only modes after the failure.
     pub avoid_diverged_prefixes: bool,
+    /// The share κ of the guide's value a new leaf keeps when the sequence its rollout
+    /// completes is infeasible: the leaf is valued max(reward, κ·value) (default 0; κ = 1 is
+    /// SPEC §4's max(value, reward)). With κ > 0 a subtree the guide rates highly keeps the
+    /// search below it while every rollout there fails (a search stops at its first success, so
+    /// no reward above 0 is ever backed up), and the learned value is overconfident past the
+    /// training tasks (`reports/calibration.md`); at κ = 0 a failed rollout's outcome replaces
+    /// the guess, and the learned guide steers by its prior (and its classifier's gate). The
+    /// untrained guide's value is 0, so its search is the same for every κ. Measured in the
+    /// README's *Failed rollouts*.
+    pub value_kept_on_failure: f64,
 }
 
 impl Default for MctsSettings {
@@ -95,6 +105,7 @@ impl Default for MctsSettings {
             prune_failed_modes: true,
             test_modes_ahead: true,
             avoid_diverged_prefixes: true,
+            value_kept_on_failure: 0.0,
         }
     }
 }
@@ -106,7 +117,8 @@ impl MctsSettings {
         at_least_one("budget", self.budget)?;
         at_least_one("threads", self.threads)?;
         non_negative("virtual_loss", self.virtual_loss)?;
-        at_least_one("rollout_node_limit", self.rollout_node_limit)
+        at_least_one("rollout_node_limit", self.rollout_node_limit)?;
+        unit_interval("value_kept_on_failure", self.value_kept_on_failure)
     }
 }
 
@@ -806,7 +818,9 @@ impl<'a> Search<'a> {
                 self.stats.diverged += 1;
                 Job::Known(0.0)
             }
-            Completion::Sequence(seq) => self.job_for(seq, value),
+            Completion::Sequence(seq) => {
+                self.job_for(seq, self.settings.value_kept_on_failure * value)
+            }
         }
     }
 

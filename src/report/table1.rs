@@ -119,8 +119,8 @@ fn method(settings: &Table1Settings) -> String {
         "{} random {what} tasks per length (motion seeds {} + 1000·segments + i from i = {}, never a \
          training seed; a seed whose task has no complete legal sequence, because the \
          composite wanders where the fingers reach no region for some mode, is passed over and \
-         counted in the last column), each planned once by the untrained search (uniform prior, value 0) and \
-         once by the learned one, budget {}, search seed 0, one evaluation at a time, {} tasks \
+         counted in the last column), each planned by the untrained search (uniform prior, value 0) and \
+         by the learned one, budget {}, {}, one evaluation at a time, {} tasks \
          in parallel, {}, the other search settings the base scenario's (by default the \
          first rollout of a search takes the likeliest mode at every step, later ones draw \
          from the prior). Success: a feasible sequence (D ≤ 0.03) within the budget. Proved infeasible: the search \
@@ -134,6 +134,14 @@ fn method(settings: &Table1Settings) -> String {
         TEST_SEED_BASE,
         settings.first_task,
         settings.budget,
+        match settings.search_seeds {
+            0 | 1 => "search seed 0 (one run per task and guide)".to_string(),
+            n => format!(
+                "search seeds 0–{} (`--search-seeds {n}`: {n} runs per task and guide, each \
+                 counted in the success, infeasible and average columns)",
+                n - 1
+            ),
+        },
         settings.workers,
         match settings.stage_segments {
             Some(0) => "the whole motion searched at once".to_string(),

@@ -14,6 +14,7 @@ mod classifier_calibration;
 mod data_collection;
 mod desired_wrench;
 mod diverged_prefixes;
+mod failed_rollouts;
 mod finger_kinematics;
 mod goal_search;
 mod grip_squeeze;

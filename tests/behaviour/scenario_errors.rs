@@ -8,7 +8,14 @@ use dexplan::scenario::Scenario;
 /// A valid scenario with `patch` lines spliced in at the top level or into a table.
 fn with(table: &str, line: &str) -> String {
     let mut text = String::from("name = \"x\"\n");
-    for t in ["object", "ground", "regions", "fingers", "planner.ik"] {
+    for t in [
+        "object",
+        "ground",
+        "regions",
+        "fingers",
+        "planner.ik",
+        "planner.mcts",
+    ] {
         text.push_str(&format!("[{t}]\n"));
         if t == table {
             text.push_str(line);
@@ -225,6 +232,11 @@ fn bad_fingers_and_planner_settings() {
         "ik",
         &with("planner.ik", "tolerance_m = 0.0"),
         "planner.ik.tolerance_m",
+    );
+    refused(
+        "kept",
+        &with("planner.mcts", "value_kept_on_failure = 1.5"),
+        "planner.mcts.value_kept_on_failure",
     );
     refused(
         "faces",
