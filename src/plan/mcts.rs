@@ -81,12 +81,12 @@ pub struct MctsSettings {
     /// The share κ of the guide's value a new leaf keeps when the sequence its rollout
     /// completes is infeasible: the leaf is valued max(reward, κ·value) (default 0; κ = 1 is
     /// SPEC §4's max(value, reward)). With κ > 0 a subtree the guide rates highly keeps the
-    /// search below it while every rollout there fails (a search stops at its first success, so
-    /// no reward above 0 is ever backed up), and the learned value is overconfident past the
-    /// training tasks (`reports/calibration.md`); at κ = 0 a failed rollout's outcome replaces
-    /// the guess, and the learned guide steers by its prior (and its classifier's gate). The
-    /// untrained guide's value is 0, so its search is the same for every κ. Measured in the
-    /// README's *Failed rollouts*.
+    /// search below it while every rollout there fails (a planning search stops at its first
+    /// success, so no reward above 0 is ever backed up), and the learned value is overconfident
+    /// past the training tasks (`reports/calibration.md`); at κ = 0 a failed rollout's outcome
+    /// replaces the guess, and the learned guide steers by its prior (and its classifier's
+    /// gate). The untrained guide's value is 0, so its search is the same for every κ.
+    /// Measured in the README's *What a failed rollout leaves in the tree*.
     pub value_kept_on_failure: f64,
 }
 
