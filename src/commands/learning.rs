@@ -177,7 +177,15 @@ impl fmt::Display for TrainReport {
             i.data.tasks,
             self.wall_s,
             self.out.display()
-        )
+        )?;
+        if i.gate >= 1.0 {
+            writeln!(
+                f,
+                "warning: the classifier is at precision {} at no threshold from 0.5 on, so its gate is 1 and this model guides as the untrained search (uniform prior, value 0)",
+                i.training.gate_precision
+            )?;
+        }
+        Ok(())
     }
 }
 

@@ -198,20 +198,34 @@ pub fn table1_command(
     })
 }
 
-/// The report's paragraph on the model.
+/// The report's paragraph on the model: each collection its data came from (lengths,
+/// primitives, budget) and both networks' fit.
 fn model_notes(c: &Table1Command, learned: &Learned, wall_s: f64) -> String {
     let i = &learned.model().info;
-    let collected = i.data.settings.first().cloned().unwrap_or_default();
+    let collected: Vec<String> = (i.data.settings.iter())
+        .map(|s| {
+            let mix: Vec<String> = s.mix().iter().map(|p| format!("{p:?}")).collect();
+            let lengths = match s.max_segments > s.segments {
+                true => format!("{}–{}", s.segments, s.max_segments),
+                false => s.segments.to_string(),
+            };
+            format!(
+                "{} tasks of {lengths} segments of {} (budget {}, τ = {})",
+                s.tasks,
+                mix.join(", "),
+                s.budget,
+                s.temperature
+            )
+        })
+        .collect();
     format!(
-        "Model `{}`: trained on {} task searches of {} SC segments from {} ({} samples, {} positive; collected with budget {}, τ = {}), classifier validation balanced accuracy {:.3} (gate {:.3}), policy top-1 {:.3}. Whole table: {:.0} s.",
+        "Model `{}`: trained on {} task searches from {} ({} samples, {} positive; collected as {}), classifier validation balanced accuracy {:.3} (gate {:.3}), policy top-1 {:.3}. Whole table: {:.0} s.",
         c.model.display(),
         i.data.tasks,
-        collected.segments,
         i.data.files.join(" + "),
         i.data.samples,
         i.data.positives,
-        collected.budget,
-        collected.temperature,
+        collected.join(" + "),
         i.classifier.validation_accuracy,
         i.gate,
         i.policy_value.validation_accuracy,

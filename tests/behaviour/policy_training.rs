@@ -1,5 +1,6 @@
 //! Training: the policy-value network overfits a tiny synthetic set, and the classifier's
-//! positive weighting moves its decision on an imbalanced set.
+//! positive weighting moves its decision on an imbalanced set, and a classifier whose gate shuts
+//! every state out is reported as guiding like the untrained search.
 
 use dexplan::learn::net::{NetConfig, StateView};
 use dexplan::learn::{CollectSettings, Dataset, Sample, TaskRecord, TrainSettings, train};
@@ -205,4 +206,25 @@ fn weight_decay_shrinks_the_weights() {
     let (a, b) = (squared_norm(&plain), squared_norm(&decayed));
     assert!(b < 0.5 * a, "Σw² {b} with decay against {a} without");
     assert_eq!(decayed.info.training.weight_decay, 3.0);
+}
+
+#[test]
+fn a_classifier_that_never_reaches_the_gate_precision_is_reported() {
+    use dexplan::commands::learning::TrainReport;
+    let report = |gate: f64| {
+        let mut model = crate::common::fresh_model(5, 7);
+        model.info.gate = gate;
+        TrainReport {
+            model,
+            wall_s: 1.0,
+            out: "m.json".into(),
+        }
+        .to_string()
+    };
+    let shut = report(1.0);
+    assert!(
+        shut.contains("warning") && shut.contains("guides as the untrained search"),
+        "{shut}"
+    );
+    assert!(!report(0.6).contains("warning"), "{}", report(0.6));
 }
