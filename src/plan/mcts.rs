@@ -88,6 +88,16 @@ pub struct MctsSettings {
     /// gate). The untrained guide's value is 0, so its search is the same for every κ.
     /// Measured in the README's *What a failed rollout leaves in the tree*.
     pub value_kept_on_failure: f64,
+    /// Rollouts spread away from the modes blamed for earlier failures (default false; on in
+    /// the learning tasks' `scenarios/learning/sc_composite.toml`, which `table1` plans): each
+    /// legal mode's prior in a rollout is divided by 1 + the number of infeasible evaluated
+    /// sequences that had that mode at that planning step and whose motion left the desired one
+    /// within that step's look-ahead, i.e. at a step the mode's intermediate goal λ_n =
+    /// [q(nd), q(nd + h)] covered. A peaked prior then stops drawing the modes that led into
+    /// the same failure again and again, while modes far before the failure, which got the
+    /// motion that far, keep their prior. Off, rollouts draw from the guide's prior alone.
+    /// Measured in the README's *Rollouts that spread away from blamed modes*.
+    pub rollout_novelty: bool,
 }
 
 impl Default for MctsSettings {
@@ -106,6 +116,7 @@ impl Default for MctsSettings {
             test_modes_ahead: true,
             avoid_diverged_prefixes: true,
             value_kept_on_failure: 0.0,
+            rollout_novelty: false,
         }
     }
 }
@@ -380,6 +391,9 @@ pub struct Search<'a> {
     /// The first modes of each infeasible evaluated sequence, up to and with the planning step
     /// where its integrated motion first left the desired one.
     diverged: HashSet<Vec<Mode>>,
+    /// For a planning step and a mode: how many infeasible evaluated sequences had the mode
+    /// there and left the motion within its look-ahead ([`MctsSettings::rollout_novelty`]).
+    blamed: HashMap<(usize, Mode), u32>,
     /// Sequences sent for evaluation in the current round.
     pending: HashSet<Vec<Mode>>,
     rng: ChaCha8Rng,
@@ -457,6 +471,7 @@ impl<'a> Search<'a> {
             }],
             memo: HashMap::new(),
             diverged: HashSet::new(),
+            blamed: HashMap::new(),
             pending: HashSet::new(),
             stats: SearchStats::default(),
             legal_sums: vec![(0.0, 0); depth + 1],
@@ -741,6 +756,12 @@ impl<'a> Search<'a> {
             return None;
         }
         let mut prior = self.guide(&chosen, &legal).prior;
+        if self.settings.rollout_novelty {
+            for (p, &a) in prior.iter_mut().zip(&legal) {
+                let key = (chosen.len(), self.rules.modes[a].clone());
+                *p /= 1.0 + f64::from(self.blamed.get(&key).copied().unwrap_or(0));
+            }
+        }
         while !legal.is_empty() {
             let pick = self.draw_rollout_action(&prior, walk.greedy);
             let a = legal.swap_remove(pick);
@@ -843,13 +864,20 @@ impl<'a> Search<'a> {
 
     /// Keeps the diverged prefix of an infeasible evaluated sequence: its modes up to the
     /// planning step of the first step whose pose is off the motion (a pose is the outcome of
-    /// the wrench of the step before).
+    /// the wrench of the step before); and blames the modes of the planning steps whose
+    /// look-ahead reached that step.
     fn note_divergence(&mut self, modes: &[Mode], plan: &ContactPlan) {
         let e = &plan.evaluation;
         if let (false, Some(t)) = (e.feasible, e.diverged_at_step) {
-            let step = t.saturating_sub(1) / plan.mode_steps.max(1);
-            self.diverged
-                .insert(modes[..(step + 1).min(modes.len())].to_vec());
+            let d = plan.mode_steps.max(1);
+            let step = t.saturating_sub(1) / d;
+            let prefix = &modes[..(step + 1).min(modes.len())];
+            // Planning step n looks ahead to step nd + h: blame those that saw step t − 1.
+            let first = t.saturating_sub(1 + self.settings.goal_horizon).div_ceil(d);
+            for (n, mode) in prefix.iter().enumerate().skip(first) {
+                *self.blamed.entry((n, mode.clone())).or_default() += 1;
+            }
+            self.diverged.insert(prefix.to_vec());
         }
     }
 

@@ -37,6 +37,7 @@ mod pose_regression;
 mod recording;
 mod robust_selection;
 mod rolling_tips;
+mod rollout_novelty;
 mod same_seed_same_output;
 mod scenario_errors;
 mod sequences_left;
