@@ -756,7 +756,7 @@ impl<'a> Search<'a> {
             return None;
         }
         let mut prior = self.guide(&chosen, &legal).prior;
-        if self.settings.rollout_novelty {
+        if self.settings.rollout_novelty && !self.blamed.is_empty() {
             for (p, &a) in prior.iter_mut().zip(&legal) {
                 let key = (chosen.len(), self.rules.modes[a].clone());
                 *p /= 1.0 + f64::from(self.blamed.get(&key).copied().unwrap_or(0));
