@@ -91,11 +91,14 @@ pub struct MctsSettings {
     /// Rollouts spread away from the modes blamed for earlier failures (default false; on in
     /// the learning tasks' `scenarios/learning/sc_composite.toml`, which `table1` plans): each
     /// legal mode's prior in a rollout is divided by 1 + the number of infeasible evaluated
-    /// sequences that had that mode at that planning step and whose motion left the desired one
-    /// within that step's look-ahead, i.e. at a step the mode's intermediate goal λ_n =
-    /// [q(nd), q(nd + h)] covered. A peaked prior then stops drawing the modes that led into
-    /// the same failure again and again, while modes far before the failure, which got the
-    /// motion that far, keep their prior. Off, rollouts draw from the guide's prior alone.
+    /// sequences that chose that mode at that planning step and whose motion left the desired
+    /// one within that step's look-ahead, i.e. at a step the mode's intermediate goal λ_n =
+    /// [q(nd), q(nd + h)] covered. A step where the rules left one legal mode chose nothing;
+    /// where they left none at every such step (a long stretch of motion, where no mode may
+    /// change), the blame goes to the last choice before, which fixed those modes. A peaked
+    /// prior then stops drawing the modes that led into the same failure again and again,
+    /// while modes far before the failure, which got the motion that far, keep their prior.
+    /// Off, rollouts draw from the guide's prior alone.
     /// Measured in the README's *Rollouts that spread away from blamed modes*.
     pub rollout_novelty: bool,
 }
@@ -864,8 +867,8 @@ impl<'a> Search<'a> {
 
     /// Keeps the diverged prefix of an infeasible evaluated sequence: its modes up to the
     /// planning step of the first step whose pose is off the motion (a pose is the outcome of
-    /// the wrench of the step before); and blames the modes of the planning steps whose
-    /// look-ahead reached that step.
+    /// the wrench of the step before); and blames the modes chosen at the planning steps whose
+    /// look-ahead reached that step ([`MctsSettings::rollout_novelty`]).
     fn note_divergence(&mut self, modes: &[Mode], plan: &ContactPlan) {
         let e = &plan.evaluation;
         if let (false, Some(t)) = (e.feasible, e.diverged_at_step) {
@@ -874,8 +877,15 @@ impl<'a> Search<'a> {
             let prefix = &modes[..(step + 1).min(modes.len())];
             // Planning step n looks ahead to step nd + h: blame those that saw step t − 1.
             let first = t.saturating_sub(1 + self.settings.goal_horizon).div_ceil(d);
-            for (n, mode) in prefix.iter().enumerate().skip(first) {
-                *self.blamed.entry((n, mode.clone())).or_default() += 1;
+            // Blame the choices among them (steps with more than one legal mode); where the
+            // rules forced every one, the choice that forced them: the last one before.
+            let choice = |n: usize| self.rules.legal(&modes[..n]).len() > 1;
+            let mut blame: Vec<usize> = (first..prefix.len()).filter(|&n| choice(n)).collect();
+            if blame.is_empty() {
+                blame.extend((0..first.min(prefix.len())).rev().find(|&n| choice(n)));
+            }
+            for n in blame {
+                *self.blamed.entry((n, modes[n].clone())).or_default() += 1;
             }
             self.diverged.insert(prefix.to_vec());
         }

@@ -27,7 +27,7 @@
 //! (clarabel's where clarabel answered), which from the second iteration on answers most steps
 //! of sequences off balance as well (about a third less time in the training-mode search).
 
-use super::zstep::Conic;
+use super::conic::Conic;
 use clarabel::solver::SupportedConeT;
 
 /// Newton iterations at most; the primitives' answered steps needed 1–11.
@@ -672,8 +672,9 @@ mod tests {
     //! The solver against clarabel on problems of the z-update's shape, and its projection
     //! against its definition.
     use super::*;
+    use crate::plan::admm::conic::{solve_conic, solve_conic_dual};
     use crate::plan::admm::csc::{Rows, Triplets};
-    use crate::plan::admm::zstep::{Qp, solve_conic, solve_conic_dual};
+    use crate::plan::admm::zstep::Qp;
     use rand::{Rng, SeedableRng};
 
     #[test]
@@ -837,42 +838,10 @@ mod tests {
         v
     }
 
-    /// The largest violation of s = b − A x ∈ K, from the CSC data.
-    fn violation(c: &Conic, x: &[f64]) -> f64 {
-        let mut s = c.b.clone();
-        for (j, xj) in x.iter().enumerate() {
-            for k in c.a.colptr[j]..c.a.colptr[j + 1] {
-                s[c.a.rowval[k]] -= c.a.nzval[k] * xj;
-            }
-        }
-        let (mut worst, mut row) = (0.0_f64, 0);
-        for cone in &c.cones {
-            match *cone {
-                SupportedConeT::ZeroConeT(m) => {
-                    s[row..row + m]
-                        .iter()
-                        .for_each(|v| worst = worst.max(v.abs()));
-                    row += m;
-                }
-                SupportedConeT::NonnegativeConeT(m) => {
-                    s[row..row + m].iter().for_each(|v| worst = worst.max(-v));
-                    row += m;
-                }
-                SupportedConeT::SecondOrderConeT(3) => {
-                    let u = &s[row..row + 3];
-                    worst = worst.max(u[1].hypot(u[2]) - u[0]);
-                    row += 3;
-                }
-                _ => unreachable!(),
-            }
-        }
-        worst
-    }
-
     /// `y` is feasible for `c`, no worse than clarabel's optimum `x` (so optimal) and within
     /// 1e-4 of it.
     fn assert_optimal(c: &Conic, x: &[f64], y: &[f64], trial: usize) {
-        assert!(violation(c, y) < 1e-9, "trial {trial}: {}", violation(c, y));
+        assert!(c.violation(y) < 1e-9, "trial {trial}: {}", c.violation(y));
         let (ours, theirs) = (objective(c, y), objective(c, x));
         assert!(
             ours <= theirs + 1e-9 * (1.0 + theirs.abs()),

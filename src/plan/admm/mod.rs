@@ -18,6 +18,7 @@
 //! ([`AdmmSettings::fixed_point_window`]). What one run learns about modes holds for every
 //! sequence of the problem and is kept in a [`Memory`] ([`ModeVerdicts`]).
 
+mod conic;
 mod csc;
 mod dual;
 mod forces;
@@ -34,12 +35,12 @@ pub use zstep::StepSolutions;
 use crate::plan::sequence::ContactSequence;
 use crate::settings::{Invalid, at_least_one, non_negative, positive, require};
 use crate::task::Task;
+use conic::SubproblemFailure;
 use layout::Layout;
 use nalgebra::{Point2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 use verdicts::ModeTest;
-use zstep::SubproblemFailure;
 
 /// ADMM settings, the `[planner.admm]` table of a scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -530,16 +531,7 @@ impl Admm<'_> {
 
     /// x ← argmin f(x) + ρ/2 ‖G(x, z) + u‖² at the current forces.
     fn x_update(&self, it: &Iterate) -> ControlFlow<AdmmStatus, Vec<Point2<f64>>> {
-        let (tolerance, pinch) = (self.settings.solver_tolerance, self.settings.pinch_height);
-        let x = xstep::solve(
-            self.task,
-            &self.layout,
-            &it.z,
-            &it.u,
-            it.rho,
-            pinch,
-            tolerance,
-        );
+        let x = xstep::solve(self.task, &self.layout, &it.z, &it.u, it.rho, self.settings);
         ended(x)
     }
 }

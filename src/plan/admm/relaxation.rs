@@ -27,12 +27,11 @@
 //! one, the middle step's first.
 
 use super::AdmmSettings;
+use super::conic::{SubproblemFailure, solve_conic};
 use super::forces::mode_steps;
 use super::layout::Layout;
 use super::verdicts::{ModeTest, ModeVerdicts};
-use super::zstep::{
-    Friction, Qp, StepVars, SubproblemFailure, cross_entries, finger_cone, solve_conic, torque_rows,
-};
+use super::zstep::{Friction, Qp, StepVars, cross_entries, finger_cone, torque_rows};
 use crate::plan::sequence::ContactSequence;
 use crate::pool;
 use crate::task::Task;

@@ -17,9 +17,10 @@
 //! pinch through the centre of mass holds the object in neutral balance about that line and
 //! any disturbance turns it; from above, gravity turns it back (a pendulum).
 
+use super::AdmmSettings;
+use super::conic::{Conic, SubproblemFailure, solve_conic_within};
 use super::csc::{Rows, Triplets};
 use super::layout::Layout;
-use super::zstep::{Conic, SubproblemFailure, solve_conic};
 use crate::task::Task;
 use clarabel::solver::SupportedConeT;
 use nalgebra::{Matrix3x2, Point2, Vector3};
@@ -67,16 +68,18 @@ pub(crate) fn affine_torque(task: &Task, layout: &Layout, z: &[f64], t: usize) -
     AffineTorque { terms, g0 }
 }
 
-/// Solves the x-update with pinches held `pinch_height` of the way up their regions (0: no
-/// such rows); returns the new coordinates of every block.
+/// Solves the x-update with pinches held `settings.pinch_height` of the way up their regions
+/// (0: no such rows); returns the new coordinates of every block. Where clarabel stops short
+/// of its tolerances, its iterate is the answer if it leaves the regions and pinches by at
+/// most `location_tolerance` (the ADMM's own resolution of locations; see
+/// [`solve_conic_within`]).
 pub(crate) fn solve(
     task: &Task,
     layout: &Layout,
     z: &[f64],
     u: &[Vector3<f64>],
     rho: f64,
-    pinch_height: f64,
-    tolerance: f64,
+    settings: &AdmmSettings,
 ) -> Result<Vec<Point2<f64>>, SubproblemFailure> {
     let nb = layout.blocks.len();
     if nb == 0 {
@@ -90,8 +93,8 @@ pub(crate) fn solve(
     cost.lever_cost(task, layout);
     cost.torque_penalty(task, layout, z, u, rho);
     let mut bounds = region_bounds(task, layout);
-    if pinch_height > 0.0 {
-        pinch_rows(task, layout, pinch_height, &mut bounds);
+    if settings.pinch_height > 0.0 {
+        pinch_rows(task, layout, settings.pinch_height, &mut bounds);
     }
     let m = bounds.b.len();
     let problem = Conic {
@@ -101,7 +104,11 @@ pub(crate) fn solve(
         b: bounds.b,
         cones: vec![SupportedConeT::NonnegativeConeT(m)],
     };
-    let x = solve_conic(problem, tolerance)?;
+    let x = solve_conic_within(
+        problem,
+        settings.solver_tolerance,
+        settings.location_tolerance,
+    )?;
     Ok(clamp_into_regions(task, layout, &x))
 }
 

@@ -15,29 +15,16 @@
 //! solved once, and the first iteration's steps are kept between the sequences of a problem
 //! ([`StepSolutions`]).
 
+use super::conic::{Conic, SubproblemFailure, solve_conic, solve_conic_dual};
 use super::csc::{Rows, Triplets};
 use super::layout::{FingerSlot, Layout, StepSlots};
 use super::{AdmmSettings, dual};
 use crate::pool;
 use crate::task::Task;
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::SupportedConeT;
 use nalgebra::Vector3;
 use std::collections::HashMap;
 use std::sync::Mutex;
-
-/// How a sub-problem failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-pub(crate) enum SubproblemFailure {
-    /// Clarabel proved the constraints infeasible.
-    #[error("clarabel proved the sub-problem infeasible")]
-    Infeasible,
-    /// Clarabel stopped without a usable answer.
-    #[error("clarabel stopped without a usable answer")]
-    Numerical,
-}
 
 /// One entry of a step's torque map B_t: torque component `row` (0..3) gains `coeff` per unit
 /// of force variable `var`.
@@ -618,21 +605,6 @@ pub(crate) fn forces_exist(
     }
 }
 
-/// A conic problem min ½xᵀPx + qᵀx s.t. Ax + s = b, s ∈ K, in clarabel's terms.
-#[derive(Clone)]
-pub(crate) struct Conic {
-    /// Upper triangle of P.
-    pub p: CscMatrix<f64>,
-    /// Linear cost.
-    pub q: Vec<f64>,
-    /// Constraint matrix.
-    pub a: CscMatrix<f64>,
-    /// Constraint right-hand side.
-    pub b: Vec<f64>,
-    /// Cones of the rows of A, in order.
-    pub cones: Vec<SupportedConeT<f64>>,
-}
-
 /// Solves a z-update step: by its dual ([`dual`], from `start`) where the settings ask for it
 /// and it answers, else by clarabel. Answers the variables and the multipliers y of the
 /// equality rows (Px + q = Eᵀy + …; clarabel writes Px + q + Aᵀz = 0, so y = −z there).
@@ -661,39 +633,6 @@ fn equality_rows(c: &Conic) -> usize {
     match c.cones.first() {
         Some(SupportedConeT::ZeroConeT(k)) => *k,
         _ => 0,
-    }
-}
-
-/// Runs clarabel with gap and feasibility tolerance `tolerance` and maps its status.
-pub(crate) fn solve_conic(c: Conic, tolerance: f64) -> Result<Vec<f64>, SubproblemFailure> {
-    solve_conic_dual(c, tolerance).map(|a| a.0)
-}
-
-/// [`solve_conic`], also answering clarabel's dual variables (one per row of A).
-pub(crate) fn solve_conic_dual(
-    c: Conic,
-    tolerance: f64,
-) -> Result<(Vec<f64>, Vec<f64>), SubproblemFailure> {
-    let Conic { p, q, a, b, cones } = c;
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(tolerance)
-        .tol_gap_rel(tolerance)
-        .tol_feas(tolerance)
-        .build()
-        .map_err(|_| SubproblemFailure::Numerical)?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
-        .map_err(|_| SubproblemFailure::Numerical)?;
-    solver.solve();
-    let x = solver.solution.x.clone();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved if x.iter().all(|v| v.is_finite()) => {
-            Ok((x, solver.solution.z.clone()))
-        }
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            Err(SubproblemFailure::Infeasible)
-        }
-        _ => Err(SubproblemFailure::Numerical),
     }
 }
 
