@@ -86,7 +86,9 @@ pub struct AdmmSettings {
     /// Stop when every step's torque residual ‖G_t‖ is below this [N·m] (default 1e-6: a
     /// steady 1e-6 N·m turns the paper's cube less than 0.2° in 2.4 s, SPEC §2).
     pub torque_tolerance: f64,
-    /// … and no location moved more than this in the last iteration [m] (default 1e-5).
+    /// … and no location moved more than this in the last iteration [m] (default 1e-5). Also
+    /// the most an x-update's iterate that clarabel did not finish may leave the regions and
+    /// pinch rows by and still be taken (`xstep::solve`).
     pub location_tolerance: f64,
     /// Finger forces are kept in cones narrowed to (1 − margin)·μ (default 0.3, chosen from
     /// simulations; 0 is the paper's problem). What the margin leaves is the fingertips'
