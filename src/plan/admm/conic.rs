@@ -48,18 +48,22 @@ impl Conic {
         }
         let (mut worst, mut row) = (0.0_f64, 0);
         for cone in &self.cones {
-            let part = match *cone {
-                SupportedConeT::ZeroConeT(m) => &s[row..row + m],
-                SupportedConeT::NonnegativeConeT(m) => &s[row..row + m],
-                SupportedConeT::SecondOrderConeT(m) => &s[row..row + m],
+            let (m, v) = match *cone {
+                SupportedConeT::ZeroConeT(m) => (
+                    m,
+                    s[row..row + m].iter().fold(0.0_f64, |w, v| w.max(v.abs())),
+                ),
+                SupportedConeT::NonnegativeConeT(m) => {
+                    (m, s[row..row + m].iter().fold(0.0_f64, |w, v| w.max(-v)))
+                }
+                SupportedConeT::SecondOrderConeT(m) => {
+                    let u = &s[row..row + m];
+                    (m, u[1..].iter().map(|v| v * v).sum::<f64>().sqrt() - u[0])
+                }
                 _ => return f64::INFINITY,
             };
-            worst = worst.max(match *cone {
-                SupportedConeT::ZeroConeT(_) => part.iter().fold(0.0, |w, v| w.max(v.abs())),
-                SupportedConeT::NonnegativeConeT(_) => part.iter().fold(0.0, |w, v| w.max(-v)),
-                _ => part[1..].iter().map(|v| v * v).sum::<f64>().sqrt() - part[0],
-            });
-            row += part.len();
+            worst = worst.max(v);
+            row += m;
         }
         worst
     }
