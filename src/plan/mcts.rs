@@ -51,8 +51,9 @@ pub struct MctsSettings {
     /// The first this many rollouts of a search take the likeliest action at every step (ties
     /// broken at random), later ones draw each action from the prior (default 1): the learned
     /// prior's first guess is usually right, but once it fails the search needs completions
-    /// that differ early, which only drawn rollouts give (measured in the README's Table I
-    /// section). With the untrained search's uniform prior both draw uniformly.
+    /// that differ early, which only drawn rollouts give (measured in `reports/learning.md`,
+    /// *Table I with the searches before*). With the untrained search's uniform prior both
+    /// draw uniformly.
     pub greedy_rollouts: usize,
     /// Leave out every mode that failed one of the ADMM's per-mode tests (forces that meet the
     /// constraints exist; the regions can give the torque the motion needs) in one of this
@@ -86,7 +87,7 @@ pub struct MctsSettings {
     /// past the training tasks (`reports/calibration.md`); at κ = 0 a failed rollout's outcome
     /// replaces the guess, and the learned guide steers by its prior (and its classifier's
     /// gate). The untrained guide's value is 0, so its search is the same for every κ.
-    /// Measured in the README's *What a failed rollout leaves in the tree*.
+    /// Measured in `reports/learning.md`, *What a failed rollout leaves in the tree*.
     pub value_kept_on_failure: f64,
     /// Rollouts spread away from the modes blamed for earlier failures (default false; on in
     /// the learning tasks' `scenarios/learning/sc_composite.toml`, which `table1` plans): each
@@ -99,7 +100,7 @@ pub struct MctsSettings {
     /// prior then stops drawing the modes that led into the same failure again and again,
     /// while modes far before the failure, which got the motion that far, keep their prior.
     /// Off, rollouts draw from the guide's prior alone.
-    /// Measured in the README's *Rollouts that spread away from blamed modes*.
+    /// Measured in `reports/learning.md`, *Rollouts that spread away from blamed modes*.
     pub rollout_novelty: bool,
 }
 

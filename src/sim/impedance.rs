@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Gains {
-    /// Stiffness P [N/m] (default 300; SPEC §6 has 100, see the README's "Campaigns").
+    /// Stiffness P [N/m] (default 300; SPEC §6 has 100, see `reports/campaigns/history.md`).
     pub stiffness: f64,
     /// Damping D [N·s/m] (default 8.7: SPEC §6's damping ratio, D/√P = 0.5, at P = 300).
     pub damping: f64,

@@ -93,8 +93,8 @@ pub struct AdmmSettings {
     /// Finger forces are kept in cones narrowed to (1 − margin)·μ (default 0.3, chosen from
     /// simulations; 0 is the paper's problem). What the margin leaves is the fingertips'
     /// reserve for the impedance controller's corrections in simulation (0.5 turns the shipped
-    /// R within 0.1° on Rapier instead of 10°, but not the campaign's variants: see the
-    /// README's "Campaigns").
+    /// R within 0.1° on Rapier instead of 10°, but not the campaign's variants: see
+    /// `reports/campaigns/history.md`).
     pub friction_margin: f64,
     /// Ground forces are kept in cones narrowed to (1 − margin)·μₑ (default 0.3; 0 is the
     /// paper's problem).
