@@ -225,7 +225,7 @@ impl Campaign {
         }
         if let Some(s) = size {
             o.size_m = o.size_m.map(|x| x * s);
-            file.regions.half_size_m = file.regions.half_size_m.map(|x| x * s);
+            file.regions.half_size_m = file.regions.half_size_m.map(|h| h.map(|x| x * s));
         }
         o.mu = mu.unwrap_or(o.mu);
         file.ground.mu = mu_ground.unwrap_or(file.ground.mu);

@@ -105,15 +105,17 @@ impl Default for GroundSpec {
 pub struct RegionsSpec {
     /// Faces to touch (default -x, +x, -y, +y, +z).
     pub faces: Vec<Face>,
-    /// Half side lengths along the face tangents [m] (default 0.04, 0.04).
-    pub half_size_m: [f64; 2],
+    /// Half side lengths along the face tangents [m], the same on every face (default: on each
+    /// face four fifths of its own half extents, SPEC §6's margin 0.8: 0.04, 0.04 on the 10 cm
+    /// cube, and regions that fit any other box).
+    pub half_size_m: Option<[f64; 2]>,
 }
 
 impl Default for RegionsSpec {
     fn default() -> Self {
         Self {
             faces: Face::DEFAULT_TOUCHABLE.to_vec(),
-            half_size_m: [0.04, 0.04],
+            half_size_m: None,
         }
     }
 }
@@ -420,7 +422,9 @@ impl GroundSpec {
 impl RegionsSpec {
     /// One region per listed face, numbered from 1, each fitting on its face.
     fn build(&self, f: &Path, object: &BoxObject) -> Result<Vec<Region>, ScenarioError> {
-        positive(f, "regions.half_size_m", &self.half_size_m)?;
+        if let Some(half) = &self.half_size_m {
+            positive(f, "regions.half_size_m", half)?;
+        }
         if self.faces.is_empty() {
             return Err(ScenarioError::invalid(f, "regions.faces", "lists no face"));
         }
@@ -433,30 +437,38 @@ impl RegionsSpec {
                     format!("face {} is listed twice", face.name()),
                 ));
             }
-            self.check_fits(f, face, object)?;
-            regions.push(Region::on_face(i + 1, face, object, self.half_size_m));
+            let half = match self.half_size_m {
+                Some(half) => fits(f, half, face, object)?,
+                None => face.half_extent(object).map(|e| e * 4.0 / 5.0),
+            };
+            regions.push(Region::on_face(i + 1, face, object, half));
         }
         Ok(regions)
     }
+}
 
-    /// The region's half sizes are within the face's half extents.
-    fn check_fits(&self, f: &Path, face: Face, object: &BoxObject) -> Result<(), ScenarioError> {
-        for (half, ext) in self.half_size_m.iter().zip(face.half_extent(object)) {
-            if *half > ext + 1e-12 {
-                return Err(ScenarioError::invalid(
-                    f,
-                    "regions.half_size_m",
-                    format!(
-                        "half size {} m is larger than face {} (half extent {} m)",
-                        half,
-                        face.name(),
-                        ext
-                    ),
-                ));
-            }
+/// `half` if the region's half sizes are within the face's half extents.
+fn fits(
+    f: &Path,
+    half: [f64; 2],
+    face: Face,
+    object: &BoxObject,
+) -> Result<[f64; 2], ScenarioError> {
+    for (h, ext) in half.iter().zip(face.half_extent(object)) {
+        if *h > ext + 1e-12 {
+            return Err(ScenarioError::invalid(
+                f,
+                "regions.half_size_m",
+                format!(
+                    "half size {} m is larger than face {} (half extent {} m)",
+                    h,
+                    face.name(),
+                    ext
+                ),
+            ));
         }
-        Ok(())
     }
+    Ok(half)
 }
 
 impl FingersSpec {

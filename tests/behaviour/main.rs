@@ -35,6 +35,7 @@ mod policy_network;
 mod policy_training;
 mod pose_regression;
 mod recording;
+mod region_defaults;
 mod robust_selection;
 mod rolling_tips;
 mod rollout_novelty;
