@@ -104,13 +104,16 @@ impl fmt::Display for RunOutput {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let r = &self.result;
         writeln!(f, "{r}")?;
-        writeln!(
-            f,
-            "  execution {:.2} s wall, {:.0}x real time, tracking RMS {:.1} mm",
-            r.sim_time_s,
-            r.realtime_factor,
-            r.tracking_rms_m.unwrap_or(f64::NAN) * 1e3
-        )?;
+        match r.tracking_rms_m {
+            Some(rms) => writeln!(
+                f,
+                "  execution {:.2} s wall, {:.0}x real time, tracking RMS {:.1} mm",
+                r.sim_time_s,
+                r.realtime_factor,
+                rms * 1e3
+            )?,
+            None => writeln!(f, "  no plan to execute")?,
+        }
         match &r.recording {
             Some(p) => writeln!(f, "  recording written to {}", p.display()),
             None => Ok(()),

@@ -209,7 +209,8 @@ pub struct SegmentSpec {
     pub primitive: Primitive,
     /// Offset of the centre, world axes [m] (default Table II; for P derived from the pivot).
     pub offset_m: Option<[f64; 3]>,
-    /// Rotation vector, world axes [deg] (default Table II).
+    /// Rotation vector, world axes [deg] (default Table II; for P, 45° about the object's own
+    /// y axis where the segment starts).
     pub rotation_deg: Option<[f64; 3]>,
 }
 
@@ -552,7 +553,7 @@ impl MotionSpec {
                 ));
             }
             (Some(r), true) => r.goals(f, start, object, ground, &timing)?,
-            (None, false) => self.segment_goals(f)?,
+            (None, false) => self.segment_goals(f, start, object)?,
         };
         Ok((
             Trajectory::from_goals(*start, &goals, object, timing),
@@ -631,11 +632,24 @@ impl MotionSpec {
         Ok(())
     }
 
-    /// The goals of the explicit segments (Table II unless overridden).
-    fn segment_goals(&self, f: &Path) -> Result<Vec<Goal>, ScenarioError> {
+    /// The goals of the explicit segments from `start` (Table II unless overridden). A pivot
+    /// without a rotation takes Table II's 45° about the object's own y axis where its segment
+    /// starts, as a random composite's pivot does: the paper's pivot for an unturned cube, and
+    /// over the same edge of a turned one (about the world's y axis it would balance on a
+    /// vertex).
+    fn segment_goals(
+        &self,
+        f: &Path,
+        start: &Isometry3<f64>,
+        object: &BoxObject,
+    ) -> Result<Vec<Goal>, ScenarioError> {
         let mut goals = Vec::new();
+        let mut pose = *start;
         for (i, s) in self.segment.iter().enumerate() {
             let mut g = Goal::table2(s.primitive);
+            if s.primitive == Primitive::P {
+                g.rotation = pose.rotation * g.rotation;
+            }
             if let Some(off) = s.offset_m {
                 finite(f, &format!("motion.segment[{i}].offset_m"), &off)?;
                 g.offset = Some(Vector3::from(off));
@@ -653,6 +667,7 @@ impl MotionSpec {
                 }
                 g.rotation = v.map(f64::to_radians);
             }
+            pose = g.resolve(&pose, object);
             goals.push(g);
         }
         Ok(goals)

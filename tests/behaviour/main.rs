@@ -46,3 +46,4 @@ mod sim_backends;
 mod sim_cli;
 mod staged_search;
 mod suite_resume;
+mod turned_pivot;
