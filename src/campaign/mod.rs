@@ -5,8 +5,9 @@
 
 pub mod run;
 
-use crate::motion::Goal;
+use crate::motion::{Goal, Primitive};
 use crate::scenario::{Loaded, ScenarioError, ScenarioFile, Suite, read_toml};
+use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
@@ -263,20 +264,31 @@ impl Campaign {
     }
 }
 
-/// Multiplies every segment's offset and rotation by `k` (P's offset follows its pivot); of a
-/// goal-only scenario, the goal's `offset_m` and `rotation_deg` (a `position_m` stays).
+/// Multiplies every segment's offset and rotation by `k` (P's offset follows its pivot, and its
+/// default rotation turns with the object, as in the scenario); of a goal-only scenario, the
+/// goal's `offset_m` and `rotation_deg` (a `position_m` stays).
 fn scale_goals(file: &mut ScenarioFile, k: f64) {
     if let Some(goal) = file.motion.goal.as_mut() {
         goal.offset_m = goal.offset_m.map(|v| v.map(|x| x * k));
         goal.rotation_deg = goal.rotation_deg.map(|v| v.map(|x| x * k));
     }
+    // The object's orientation where each segment starts: a pivot's default turns with it.
+    let mut turned = UnitQuaternion::from_scaled_axis(
+        Vector3::from(file.object.start_rotation_deg).map(f64::to_radians),
+    );
     for seg in &mut file.motion.segment {
         let table2 = Goal::table2(seg.primitive);
         let offset = seg.offset_m.or(table2.offset.map(|v| [v.x, v.y, v.z]));
         seg.offset_m = offset.map(|v| v.map(|x| x * k));
-        let r = table2.rotation.map(f64::to_degrees);
-        let rotation = seg.rotation_deg.unwrap_or([r.x, r.y, r.z]);
-        seg.rotation_deg = Some(rotation.map(|x| x * k));
+        let default = match seg.primitive {
+            Primitive::P => turned * table2.rotation,
+            _ => table2.rotation,
+        };
+        let r = default.map(f64::to_degrees);
+        let rotation = seg.rotation_deg.unwrap_or([r.x, r.y, r.z]).map(|x| x * k);
+        seg.rotation_deg = Some(rotation);
+        let applied = Vector3::from(rotation).map(f64::to_radians);
+        turned = UnitQuaternion::from_scaled_axis(applied) * turned;
     }
 }
 
@@ -332,6 +344,28 @@ mod tests {
     fn table2() -> Campaign {
         let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/campaigns/table2.toml");
         Campaign::load(&file).expect("the shipped campaign loads")
+    }
+
+    #[test]
+    fn a_scaled_pivot_of_a_turned_cube_turns_with_it() {
+        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/primitives/P.toml");
+        let mut file: ScenarioFile = read_toml(&base).unwrap();
+        file.object.start_rotation_deg[2] = 30.0;
+        let end = |k: Option<f64>| {
+            let mut f = file.clone();
+            if let Some(k) = k {
+                scale_goals(&mut f, k);
+            }
+            let loaded = Loaded::from_file(f, &base).unwrap();
+            let steps = &loaded.scenario().unwrap().task().trajectory.steps;
+            steps.last().unwrap().pose.rotation
+        };
+        // Scaled by 1 the goal is the scenario's own: 45° about the turned cube's y axis.
+        assert!(end(Some(1.0)).angle_to(&end(None)) < 1e-9);
+        let deg = std::f64::consts::PI / 180.0;
+        let want = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 30.0 * deg)
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 22.5 * deg);
+        assert!(end(Some(0.5)).angle_to(&want) < 1e-9);
     }
 
     #[test]
