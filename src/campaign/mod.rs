@@ -5,7 +5,7 @@
 
 pub mod run;
 
-use crate::motion::{Goal, Primitive};
+use crate::motion::Goal;
 use crate::scenario::{Loaded, ScenarioError, ScenarioFile, Suite, read_toml};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -277,14 +277,10 @@ fn scale_goals(file: &mut ScenarioFile, k: f64) {
         Vector3::from(file.object.start_rotation_deg).map(f64::to_radians),
     );
     for seg in &mut file.motion.segment {
-        let table2 = Goal::table2(seg.primitive);
+        let table2 = Goal::table2_at(seg.primitive, &turned);
         let offset = seg.offset_m.or(table2.offset.map(|v| [v.x, v.y, v.z]));
         seg.offset_m = offset.map(|v| v.map(|x| x * k));
-        let default = match seg.primitive {
-            Primitive::P => turned * table2.rotation,
-            _ => table2.rotation,
-        };
-        let r = default.map(f64::to_degrees);
+        let r = table2.rotation.map(f64::to_degrees);
         let rotation = seg.rotation_deg.unwrap_or([r.x, r.y, r.z]).map(|x| x * k);
         seg.rotation_deg = Some(rotation);
         let applied = Vector3::from(rotation).map(f64::to_radians);

@@ -105,6 +105,17 @@ impl Goal {
         }
     }
 
+    /// The Table II goal of a segment that starts at orientation `start`: a pivot turns with
+    /// the object, 45° about its own y axis (as a random composite's pivot does), so it tips a
+    /// turned object over the same bottom edge; the others' goals are in world axes.
+    pub fn table2_at(primitive: Primitive, start: &UnitQuaternion<f64>) -> Self {
+        let mut goal = Self::table2(primitive);
+        if primitive == Primitive::P {
+            goal.rotation = start * goal.rotation;
+        }
+        goal
+    }
+
     /// The goal pose reached from `start`. Without an offset the motion is a rotation about
     /// the object's bottom edge (or vertex) that leads in the tipping direction φ × z, so the
     /// edge stays where it is: p₁ = e + R(p₀ − e).

@@ -632,11 +632,8 @@ impl MotionSpec {
         Ok(())
     }
 
-    /// The goals of the explicit segments from `start` (Table II unless overridden). A pivot
-    /// without a rotation takes Table II's 45° about the object's own y axis where its segment
-    /// starts, as a random composite's pivot does: the paper's pivot for an unturned cube, and
-    /// over the same edge of a turned one (about the world's y axis it would balance on a
-    /// vertex).
+    /// The goals of the explicit segments from `start` (Table II unless overridden, a pivot's
+    /// turned with the object where its segment starts: [`Goal::table2_at`]).
     fn segment_goals(
         &self,
         f: &Path,
@@ -646,10 +643,7 @@ impl MotionSpec {
         let mut goals = Vec::new();
         let mut pose = *start;
         for (i, s) in self.segment.iter().enumerate() {
-            let mut g = Goal::table2(s.primitive);
-            if s.primitive == Primitive::P {
-                g.rotation = pose.rotation * g.rotation;
-            }
+            let mut g = Goal::table2_at(s.primitive, &pose.rotation);
             if let Some(off) = s.offset_m {
                 finite(f, &format!("motion.segment[{i}].offset_m"), &off)?;
                 g.offset = Some(Vector3::from(off));
