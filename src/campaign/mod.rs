@@ -7,7 +7,7 @@ pub mod run;
 
 use crate::motion::Goal;
 use crate::scenario::{Loaded, ScenarioError, ScenarioFile, Suite, read_toml};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
@@ -273,9 +273,7 @@ fn scale_goals(file: &mut ScenarioFile, k: f64) {
         goal.rotation_deg = goal.rotation_deg.map(|v| v.map(|x| x * k));
     }
     // The object's orientation where each segment starts: a pivot's default turns with it.
-    let mut turned = UnitQuaternion::from_scaled_axis(
-        Vector3::from(file.object.start_rotation_deg).map(f64::to_radians),
-    );
+    let mut turned = file.object.start_rotation();
     for seg in &mut file.motion.segment {
         let table2 = Goal::table2_at(seg.primitive, &turned);
         let offset = seg.offset_m.or(table2.offset.map(|v| [v.x, v.y, v.z]));
@@ -283,8 +281,11 @@ fn scale_goals(file: &mut ScenarioFile, k: f64) {
         let r = table2.rotation.map(f64::to_degrees);
         let rotation = seg.rotation_deg.unwrap_or([r.x, r.y, r.z]).map(|x| x * k);
         seg.rotation_deg = Some(rotation);
-        let applied = Vector3::from(rotation).map(f64::to_radians);
-        turned = UnitQuaternion::from_scaled_axis(applied) * turned;
+        let applied = Goal {
+            rotation: Vector3::from(rotation).map(f64::to_radians),
+            ..table2
+        };
+        turned = applied.end_rotation(&turned);
     }
 }
 
@@ -336,6 +337,7 @@ fn check_variation(t: &TaskVariation, w: &WorldVariation) -> Result<(), (&'stati
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::UnitQuaternion;
 
     fn table2() -> Campaign {
         let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/campaigns/table2.toml");

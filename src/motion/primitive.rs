@@ -129,7 +129,12 @@ impl Goal {
                 e + rot * (p0 - e)
             }
         };
-        Isometry3::from_parts(Translation3::from(p1), rot * start.rotation)
+        Isometry3::from_parts(Translation3::from(p1), self.end_rotation(&start.rotation))
+    }
+
+    /// The orientation reached from orientation `start` (the rotation of [`Goal::resolve`]).
+    pub fn end_rotation(&self, start: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_scaled_axis(self.rotation) * start
     }
 }
 

@@ -340,6 +340,13 @@ impl ScenarioFile {
 }
 
 impl ObjectSpec {
+    /// The start orientation `start_rotation_deg` gives (a rotation vector, world axes).
+    pub fn start_rotation(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_scaled_axis(
+            Vector3::from(self.start_rotation_deg).map(f64::to_radians),
+        )
+    }
+
     /// The box, with its inertia from the box unless one is given.
     pub(super) fn build(&self, f: &Path) -> Result<BoxObject, ScenarioError> {
         // Objects a hand's fingers can hold: 1 mm to 2 m on a side, 1 g to 1000 kg.
@@ -367,9 +374,7 @@ impl ObjectSpec {
         object: &BoxObject,
         ground: &Ground,
     ) -> Result<Isometry3<f64>, ScenarioError> {
-        let rot = UnitQuaternion::from_scaled_axis(
-            Vector3::from(self.start_rotation_deg).map(f64::to_radians),
-        );
+        let rot = self.start_rotation();
         let position = match self.start_position_m {
             Some(p) => {
                 finite(f, "object.start_position_m", &p)?;
