@@ -106,6 +106,9 @@ pub struct TaskResult {
     /// Where the found motion was written as an ordinary scenario.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion_file: Option<PathBuf>,
+    /// Why the search found no plan ([`crate::plan::mcts::SearchOutcome::why`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub why: Option<String>,
 }
 
 /// The format tag of the results lines this version writes and reads.
@@ -370,6 +373,7 @@ impl TaskResult {
             recording: r.recording.clone(),
             motion: None,
             motion_file: None,
+            why: r.outcome.why.clone(),
         }
     }
 
@@ -401,6 +405,7 @@ impl TaskResult {
             recording: None,
             motion: Some(search),
             motion_file: None,
+            why: None,
         }
     }
 }
@@ -501,14 +506,17 @@ fn judge(out: &RunOutput) -> Judgement {
             .as_ref()
             .map_or(f64::INFINITY, |e| e.final_error.distance),
         outcome: format!(
-            "{:?} after {} evaluations; {simulated}{}",
+            "{:?} after {} evaluations; {simulated}{}{}",
             r.status,
             r.evaluations,
             if planned && !r.accepted {
                 " (not accepted)"
             } else {
                 ""
-            }
+            },
+            r.why
+                .as_ref()
+                .map_or(String::new(), |w| format!("; why: {w}"))
         ),
     }
 }

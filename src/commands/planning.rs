@@ -332,8 +332,13 @@ pub fn plan_scenario(o: &PlanOptions) -> Result<PlanReport, CommandError> {
             plan_time_s: outcome.times.total,
             score: f64::INFINITY,
             outcome: format!(
-                "{:?} after {} evaluations",
-                outcome.status, outcome.evaluations
+                "{:?} after {} evaluations{}",
+                outcome.status,
+                outcome.evaluations,
+                outcome
+                    .why
+                    .as_ref()
+                    .map_or(String::new(), |w| format!(": {w}"))
             ),
         };
         Ok::<_, CommandError>((outcome, judgement))
@@ -424,6 +429,9 @@ impl fmt::Display for PlanReport {
                 count(left),
                 count(left + o.evaluations as f64)
             )?;
+        }
+        if let Some(why) = &o.why {
+            writeln!(f, "  why: {why}")?;
         }
         if let Some(p) = &o.plan {
             let e = &p.evaluation;

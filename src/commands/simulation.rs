@@ -82,6 +82,9 @@ impl fmt::Display for TaskResult {
             if self.tipped { ", tipped over" } else { "" },
             if self.accepted { "" } else { " (not accepted)" }
         )?;
+        if let Some(why) = &self.why {
+            write!(f, "\n  why: {why}")?;
+        }
         if let Some(m) = &self.motion {
             write!(f, "\n  {}", m.summary())?;
         }

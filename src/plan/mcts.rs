@@ -9,6 +9,7 @@
 
 use crate::plan::Problem;
 use crate::plan::admm::{self, AdmmStatus, Memory};
+use crate::plan::diagnosis::{Ended, why_no_plan};
 use crate::plan::modes::{Mode, ModeRules};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, intermediate_goal};
@@ -245,6 +246,10 @@ pub struct SearchOutcome {
     /// is). None for a staged search.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sequences_left: Option<f64>,
+    /// Why no plan was found, in words (none when one was): the planning step no legal
+    /// sequence gets past and why, or how the evaluated sequences failed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub why: Option<String>,
 }
 
 /// A sequence the search evaluated.
@@ -1137,6 +1142,21 @@ pub fn merged_outcome(
         .collect();
     let (sum, count) = sums.iter().fold((0.0, 0), |(s, c), &(a, b)| (s + a, c + b));
     stats.legal_actions_mean = if count > 0 { sum / count as f64 } else { 0.0 };
+    let why = match (status, searches.first()) {
+        (SearchStatus::Found, _) | (_, None) => None,
+        (_, Some(first)) => {
+            let failed = |n: usize, mode: &Mode| {
+                (searches.iter()).find_map(|s| s.memory.modes.failed_test(n, mode))
+            };
+            let ended = Ended {
+                status,
+                failed: &failed,
+                evaluated: &evaluated,
+                nearest: plan.as_ref(),
+            };
+            Some(why_no_plan(first.problem, &first.rules, &ended))
+        }
+    };
     SearchOutcome {
         status,
         evaluations: evaluated.len(),
@@ -1148,5 +1168,6 @@ pub fn merged_outcome(
             [one] if one.stage.is_none() && one.prefix.is_empty() => Some(one.sequences_left()),
             _ => None,
         },
+        why,
     }
 }

@@ -1,6 +1,7 @@
 //! Planning: kinematic reachability, the contact optimisation and the scoring of its solutions.
 
 pub mod admm;
+mod diagnosis;
 pub mod mcts;
 pub mod modes;
 pub mod plan_file;

@@ -4,6 +4,7 @@
 //! contacts while the object turns, and two contacts while nothing else holds it up.
 
 use crate::plan::reach::Reachability;
+use crate::plan::sequence::ContactSequence;
 use crate::task::Task;
 use crate::world::MOTION_EPS;
 
@@ -138,7 +139,13 @@ impl ModeRules {
     /// reached at each planning step, and the first step where that set is empty, with
     /// whether any mode passed that step's own rules (none when a complete sequence exists).
     pub fn dead_end(&self) -> Option<DeadEnd> {
-        let step = self.first_dead_step(0, Vec::new())?;
+        self.dead_end_kept(|_, _| true)
+    }
+
+    /// [`ModeRules::dead_end`] of the sequences whose every mode `keep(n, a)` also accepts at
+    /// its planning step n (the modes that did not fail a per-mode test of the ADMM, say).
+    pub fn dead_end_kept(&self, keep: impl Fn(usize, usize) -> bool) -> Option<DeadEnd> {
+        let step = self.first_dead_step(0, Vec::new(), &keep)?;
         Some(DeadEnd {
             step,
             any_allowed: self.allowed[step].iter().any(|&a| a),
@@ -149,27 +156,27 @@ impl ModeRules {
     /// of [`ModeRules::dead_end`] from the last of them).
     pub fn completes(&self, chosen: &[Mode]) -> bool {
         let Some(last) = chosen.last() else {
-            return self.first_dead_step(0, Vec::new()).is_none();
+            return self.first_dead_step(0, Vec::new(), &|_, _| true).is_none();
         };
         match self.modes.iter().position(|m| m == last) {
-            Some(a) => self.first_dead_step(chosen.len(), vec![a]).is_none(),
+            Some(a) => self
+                .first_dead_step(chosen.len(), vec![a], &|_, _| true)
+                .is_none(),
             None => false,
         }
     }
 
     /// The forward pass from planning step `from`, with `live` the modes possible at step
-    /// `from` − 1 (at step 0 every allowed mode is possible): the first step where no mode is.
-    fn first_dead_step(&self, from: usize, mut live: Vec<usize>) -> Option<usize> {
+    /// `from` − 1 (at step 0 every allowed mode is possible) and only modes `keep` accepts:
+    /// the first step where no mode is.
+    fn first_dead_step(
+        &self,
+        from: usize,
+        mut live: Vec<usize>,
+        keep: &dyn Fn(usize, usize) -> bool,
+    ) -> Option<usize> {
         for n in from..self.depth() {
-            live = (0..self.modes.len())
-                .filter(|&a| self.allowed[n][a])
-                .filter(|&a| {
-                    n == 0
-                        || live
-                            .iter()
-                            .any(|&p| self.transition_allowed(&self.modes[p], &self.modes[a], n))
-                })
-                .collect();
+            live = self.next_live(n, &live, keep);
             if live.is_empty() {
                 return Some(n);
             }
@@ -177,28 +184,36 @@ impl ModeRules {
         None
     }
 
+    /// The modes possible at planning step `n` (allowed, accepted by `keep`, and following
+    /// one of `live`, the modes possible at step n − 1, unless n = 0).
+    fn next_live(
+        &self,
+        n: usize,
+        live: &[usize],
+        keep: &dyn Fn(usize, usize) -> bool,
+    ) -> Vec<usize> {
+        (0..self.modes.len())
+            .filter(|&a| self.allowed[n][a] && keep(n, a))
+            .filter(|&a| {
+                n == 0
+                    || live
+                        .iter()
+                        .any(|&p| self.transition_allowed(&self.modes[p], &self.modes[a], n))
+            })
+            .collect()
+    }
+
     /// Why no legal sequence gets past `end`: which regions each finger reaches there and
     /// what the step needs.
     pub fn explain(&self, end: &DeadEnd, reach: &Reachability) -> String {
         let n = end.step;
-        if end.any_allowed {
+        if end.any_allowed && n > 0 {
             return format!(
-                "planning step {n}: no mode allowed there follows one possible at step {} (one \
-                 finger may make or break contact per step, and only between static steps)",
-                n.saturating_sub(1)
+                "planning step {n}: no mode allowed there follows one possible at step {} ({})",
+                n - 1,
+                self.switch_detail(n, reach, &|_, _| true)
             );
         }
-        let regions = self.modes.iter().flatten().copied().max().unwrap_or(0);
-        let fingers = self.modes.first().map_or(0, Vec::len);
-        let reached: Vec<String> = (0..fingers)
-            .map(|c| {
-                let r: Vec<String> = (1..=regions)
-                    .filter(|&r| reach.reachable(c, n, r))
-                    .map(|r| r.to_string())
-                    .collect();
-                format!("finger {} reaches regions [{}]", c + 1, r.join(", "))
-            })
-            .collect();
         let needs = match (self.rotating[n], self.unsupported[n]) {
             (true, _) => format!(
                 "; the object turns there, which needs {} fingers touching",
@@ -212,7 +227,53 @@ impl ModeRules {
         };
         format!(
             "planning step {n}: no mode allowed ({} at every step of it by IK{needs})",
-            reached.join(", ")
+            reached_text(
+                reach,
+                n,
+                self.modes.first().map_or(0, Vec::len),
+                &self.modes
+            )
+        )
+    }
+
+    /// Why the modes possible at planning step n − 1 (n ≥ 1; those `keep` accepts) have no
+    /// legal successor at step n: the first of them, what the fingers reach at step n, and
+    /// the switching rule that holds there.
+    pub fn switch_detail(
+        &self,
+        n: usize,
+        reach: &Reachability,
+        keep: &dyn Fn(usize, usize) -> bool,
+    ) -> String {
+        const SHOWN: usize = 6;
+        let mut before = Vec::new();
+        for k in 0..n.min(self.depth()) {
+            before = self.next_live(k, &before, keep);
+        }
+        let shown = ContactSequence {
+            modes: (before.iter().take(SHOWN))
+                .map(|&a| self.modes[a].clone())
+                .collect(),
+        };
+        let more = match before.len() > SHOWN {
+            true => format!(" and {} more", before.len() - SHOWN),
+            false => String::new(),
+        };
+        let switching = match (self.is_static[n - 1], self.is_static[n]) {
+            (true, true) => "one finger may make or break contact from one step to the next",
+            _ => "the object moves from one step to the next, so no finger may change its region",
+        };
+        format!(
+            "possible at step {}, a region per finger, 0 = none: {}{more}; at step {n} {} by \
+             IK; {switching}",
+            n - 1,
+            shown.to_text(),
+            reached_text(
+                reach,
+                n,
+                self.modes.first().map_or(0, Vec::len),
+                &self.modes
+            )
         )
     }
 
@@ -267,6 +328,21 @@ impl ModeRules {
             })
             .collect()
     }
+}
+
+/// Which regions each of the `fingers` reaches at every step of planning step `n`.
+fn reached_text(reach: &Reachability, n: usize, fingers: usize, modes: &[Mode]) -> String {
+    let regions = modes.iter().flatten().copied().max().unwrap_or(0);
+    let reached: Vec<String> = (0..fingers)
+        .map(|c| {
+            let r: Vec<String> = (1..=regions)
+                .filter(|&r| reach.reachable(c, n, r))
+                .map(|r| r.to_string())
+                .collect();
+            format!("finger {} reaches regions [{}]", c + 1, r.join(", "))
+        })
+        .collect();
+    reached.join(", ")
 }
 
 #[cfg(test)]

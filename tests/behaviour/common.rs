@@ -51,6 +51,19 @@ pub fn hopeless_slide() -> Problem {
         .problem
 }
 
+/// R turned 135° instead of 90°: part way through the turn the regions the fingers hold leave
+/// their reach, and a finger may not change regions while the object moves.
+pub fn turn_beyond_reach() -> Problem {
+    let text = std::fs::read_to_string(repo("scenarios/primitives/R.toml")).unwrap();
+    let text = text.replace(
+        "primitive = \"R\"",
+        "primitive = \"R\"\nrotation_deg = [0, 0, 135]",
+    );
+    Scenario::load(&scenario_file("turn135", &text))
+        .unwrap()
+        .problem
+}
+
 /// Every complete legal sequence of `problem`, by depth-first enumeration of its rules.
 pub fn legal_sequences(problem: &Problem) -> Vec<Vec<dexplan::plan::modes::Mode>> {
     use dexplan::plan::modes::{Mode, ModeRules};

@@ -184,15 +184,7 @@ fn a_task_without_a_complete_sequence_is_recognised() {
 
 #[test]
 fn a_turn_beyond_reach_is_explained() {
-    // R turned 135° instead of 90°: part way through the turn the regions the fingers hold
-    // leave their reach, and a finger may not change regions while the object moves.
-    let text = std::fs::read_to_string(common::repo("scenarios/primitives/R.toml")).unwrap();
-    let text = text.replace(
-        "primitive = \"R\"",
-        "primitive = \"R\"\nrotation_deg = [0, 0, 135]",
-    );
-    let path = common::scenario_file("turn135", &text);
-    let problem = Scenario::load(&path).unwrap().problem;
+    let problem = common::turn_beyond_reach();
     let r = rules(&problem);
     let end = r.dead_end().expect("no complete sequence");
     let why = r.explain(&end, problem.reachability());

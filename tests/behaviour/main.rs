@@ -47,3 +47,4 @@ mod sim_cli;
 mod staged_search;
 mod suite_resume;
 mod turned_pivot;
+mod why_no_plan;

@@ -29,6 +29,7 @@ mod xstep;
 mod zstep;
 
 pub use layout::Block;
+pub(crate) use verdicts::ModeTest;
 pub use verdicts::ModeVerdicts;
 pub use zstep::StepSolutions;
 
@@ -40,7 +41,6 @@ use layout::Layout;
 use nalgebra::{Point2, Vector3};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
-use verdicts::ModeTest;
 
 /// ADMM settings, the `[planner.admm]` table of a scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

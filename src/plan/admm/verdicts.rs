@@ -18,11 +18,11 @@ pub(crate) enum ModeTest {
 
 type Key = (ModeTest, usize, Vec<usize>);
 
-/// Whether `known` holds a failed test of mode index `m` with `regions`.
-fn failed(known: &HashMap<Key, bool>, m: usize, regions: &[usize]) -> bool {
+/// The first test of mode index `m` with `regions` that `known` holds as failed.
+fn failed(known: &HashMap<Key, bool>, m: usize, regions: &[usize]) -> Option<ModeTest> {
     [ModeTest::Forces, ModeTest::Torque]
         .into_iter()
-        .any(|test| known.get(&(test, m, regions.to_vec())) == Some(&false))
+        .find(|&test| known.get(&(test, m, regions.to_vec())) == Some(&false))
 }
 
 /// The verdicts of the modes tested so far. Valid for one task, one set of ADMM settings and
@@ -59,12 +59,17 @@ impl ModeVerdicts {
         modes
             .iter()
             .enumerate()
-            .any(|(m, regions)| failed(&known, m, regions))
+            .any(|(m, regions)| failed(&known, m, regions).is_some())
     }
 
     /// Whether mode index `m` with `regions` is known to fail a test: no sequence with it
     /// there can be feasible, whatever its other modes.
     pub fn fails(&self, m: usize, regions: &[usize]) -> bool {
+        self.failed_test(m, regions).is_some()
+    }
+
+    /// The test mode index `m` with `regions` is known to fail, if any.
+    pub(crate) fn failed_test(&self, m: usize, regions: &[usize]) -> Option<ModeTest> {
         failed(&self.lock(), m, regions)
     }
 
