@@ -7,7 +7,7 @@ pub mod run;
 
 use crate::motion::Goal;
 use crate::scenario::{Loaded, ScenarioError, ScenarioFile, Suite, read_toml};
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
@@ -233,6 +233,9 @@ impl Campaign {
         if let Some(yaw) = yaw {
             o.start_rotation_deg[2] += yaw;
         }
+        if let Some(s) = size {
+            scale_heights(&mut file, s);
+        }
         if let Some(k) = goal {
             scale_goals(&mut file, k);
         }
@@ -266,11 +269,18 @@ impl Campaign {
 
 /// Multiplies every segment's offset and rotation by `k` (P's offset follows its pivot, and its
 /// default rotation turns with the object, as in the scenario); of a goal-only scenario, the
-/// goal's `offset_m` and `rotation_deg` (a `position_m` stays).
+/// goal's `offset_m`, the horizontal way from the start to its `position_m`, and its
+/// `rotation_deg` ([`scale_rotation`]).
 fn scale_goals(file: &mut ScenarioFile, k: f64) {
     if let Some(goal) = file.motion.goal.as_mut() {
         goal.offset_m = goal.offset_m.map(|v| v.map(|x| x * k));
-        goal.rotation_deg = goal.rotation_deg.map(|v| v.map(|x| x * k));
+        let start = file.object.start_position_m.unwrap_or([0.0; 3]);
+        if let Some(p) = goal.position_m.as_mut() {
+            for i in 0..2 {
+                p[i] = start[i] + k * (p[i] - start[i]);
+            }
+        }
+        goal.rotation_deg = goal.rotation_deg.map(|r| scale_rotation(r, k));
     }
     // The object's orientation where each segment starts: a pivot's default turns with it.
     let mut turned = file.object.start_rotation();
@@ -286,6 +296,47 @@ fn scale_goals(file: &mut ScenarioFile, k: f64) {
             ..table2
         };
         turned = applied.end_rotation(&turned);
+    }
+}
+
+/// A goal orientation (rotation vector, world axes [deg]) scaled by `k`. One that rests the
+/// object on a face (a box axis upright) keeps that face down and has its heading, the turn
+/// about the vertical after the tilt onto that face, scaled: a tilt onto the side is a whole
+/// quarter turn whatever the goal's size (its scaled angle would not rest). Any other is scaled
+/// as a rotation vector.
+fn scale_rotation(r_deg: [f64; 3], k: f64) -> [f64; 3] {
+    let q = UnitQuaternion::from_scaled_axis(Vector3::from(r_deg).map(f64::to_radians));
+    let up = q.inverse() * Vector3::z();
+    let resting = up.iter().any(|c| (c.abs() - 1.0).abs() < 1e-9);
+    let tilt = match UnitQuaternion::rotation_between(&up, &Vector3::z()) {
+        Some(t) => t,
+        None => UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    };
+    if !resting {
+        return r_deg.map(|x| x * k);
+    }
+    // q = R_z(ψ) · tilt, where tilt takes the body's up axis to the world's by the shortest way.
+    let heading = (q * tilt.inverse()).scaled_axis().z;
+    let scaled = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k * heading) * tilt;
+    scaled.scaled_axis().map(f64::to_degrees).into()
+}
+
+/// Heights given for the object as the base scenario has it, for the object scaled by `s`: a
+/// start position's and a goal position's height above the ground times `s`, so that a pose
+/// resting on a face rests on it at any size.
+fn scale_heights(file: &mut ScenarioFile, s: f64) {
+    let ground = file.ground.height_m;
+    let scale = |p: &mut [f64; 3]| p[2] = ground + s * (p[2] - ground);
+    if let Some(p) = file.object.start_position_m.as_mut() {
+        scale(p);
+    }
+    if let Some(p) = file
+        .motion
+        .goal
+        .as_mut()
+        .and_then(|g| g.position_m.as_mut())
+    {
+        scale(p);
     }
 }
 
@@ -337,7 +388,6 @@ fn check_variation(t: &TaskVariation, w: &WorldVariation) -> Result<(), (&'stati
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::UnitQuaternion;
 
     fn table2() -> Campaign {
         let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/campaigns/table2.toml");
@@ -364,6 +414,56 @@ mod tests {
         let want = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 30.0 * deg)
             * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 22.5 * deg);
         assert!(end(Some(0.5)).angle_to(&want) < 1e-9);
+    }
+
+    #[test]
+    fn a_scaled_goal_rotation_keeps_a_face_down_and_scales_its_heading() {
+        let q =
+            |r: [f64; 3]| UnitQuaternion::from_scaled_axis(Vector3::from(r).map(f64::to_radians));
+        let deg = std::f64::consts::PI / 180.0;
+        // Onto the +x face, then turned 30° about the vertical: the same face down, 24°.
+        let on_side = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 90.0 * deg);
+        let turned = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 30.0 * deg) * on_side;
+        let goal: [f64; 3] = turned.scaled_axis().map(f64::to_degrees).into();
+        let want = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 24.0 * deg) * on_side;
+        assert!(q(scale_rotation(goal, 0.8)).angle_to(&want) < 1e-9);
+        // A tilt onto the side alone stays a quarter turn; a turn about z scales as before; so
+        // does a tilt that does not rest the cube on a face, and a cube upside down keeps its
+        // top down.
+        assert!(q(scale_rotation([0.0, 90.0, 0.0], 1.07)).angle_to(&on_side) < 1e-9);
+        let yaw = scale_rotation([0.0, 0.0, 135.0], 0.8);
+        assert!(q(yaw).angle_to(&q([0.0, 0.0, 108.0])) < 1e-9);
+        assert_eq!(scale_rotation([45.0, 0.0, 0.0], 0.5), [22.5, 0.0, 0.0]);
+        let flipped = scale_rotation([180.0, 0.0, 0.0], 0.9);
+        assert!((q(flipped) * Vector3::z()).z < -1.0 + 1e-9);
+    }
+
+    #[test]
+    fn a_goal_resting_on_a_side_rests_on_it_in_every_variant() {
+        // tilt_slide: onto the +x face at (0.10, 0.05, 0.05), with the size and the goal drawn.
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/campaigns/goals.toml");
+        let c = Campaign::load(&file).unwrap();
+        let on_side =
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
+        let mut seen = 0;
+        for i in 0..c.len() {
+            let v = c.variant(i).unwrap();
+            let Loaded::Goal(g) = &v.believed else {
+                panic!("a goal-only suite")
+            };
+            if !v.base.ends_with("tilt_slide.toml") {
+                continue;
+            }
+            let (s, k) = (v.params["task.size_scale"], v.params["task.goal_scale"]);
+            let p = g.goal.translation.vector;
+            assert!(
+                (p - Vector3::new(0.10 * k, 0.05 * k, 0.05 * s)).norm() < 1e-12,
+                "{p}"
+            );
+            assert!(g.goal.rotation.angle_to(&on_side) < 1e-9);
+            seen += 1;
+        }
+        assert!(seen > 0);
     }
 
     #[test]
