@@ -39,6 +39,12 @@ pub fn suite_markdown(name: &str, results: &[TaskResult], wall_s: f64, command: 
         );
     }
     motions(&mut s, results);
+    let whys: Vec<String> = (results.iter())
+        .filter_map(|r| Some(format!("- {}: {}", r.task, r.why.as_ref()?)))
+        .collect();
+    if !whys.is_empty() {
+        let _ = writeln!(s, "\nWhy no plan was found:\n\n{}", whys.join("\n"));
+    }
     let _ = writeln!(
         s,
         "\nPlots: `pose_error.png`, `evaluations.png`, `time.png`. Raw results: `results.jsonl`."

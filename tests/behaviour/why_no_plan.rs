@@ -110,3 +110,27 @@ fn a_search_out_of_budget_reports_its_evaluations_and_a_found_plan_nothing() {
     assert_eq!(found.status, SearchStatus::Found);
     assert_eq!(found.why, None);
 }
+
+#[test]
+fn a_suite_keeps_the_why_of_each_task_without_a_plan() {
+    let out = common::temp_dir("why_suite");
+    let suite = common::repo("scenarios/infeasible/suite.toml");
+    let run = common::dexplan(&[
+        "suite",
+        suite.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{run:?}");
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    let results = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    for task in ["heavy_lift", "out_of_reach"] {
+        let line = (results.lines())
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .find(|v| v["task"] == task)
+            .expect("a line per task");
+        let why = line["why"].as_str().expect("the line says why");
+        assert!(why.starts_with("planning step "), "{why}");
+        assert!(summary.contains(&format!("- {task}: {why}")), "{summary}");
+    }
+}
