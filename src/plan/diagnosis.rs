@@ -157,7 +157,10 @@ fn evaluations_summary(problem: &Problem, ended: &Ended) -> String {
         counts.join(", ")
     );
     let traj = &problem.task.trajectory;
-    if let Some(t) = evaluated.iter().filter_map(|e| e.diverged_at_step).max() {
+    let furthest = (evaluated.iter().filter(|e| solved(e.admm_status)))
+        .filter_map(|e| e.diverged_at_step)
+        .max();
+    if let Some(t) = furthest {
         let segment = traj.goals.iter().position(|g| g.step >= t).unwrap_or(0);
         let primitive = problem
             .task
@@ -165,9 +168,9 @@ fn evaluations_summary(problem: &Problem, ended: &Ended) -> String {
             .get(segment)
             .map_or(String::new(), |g| format!(": {:?}", g.primitive));
         out += &format!(
-            "; of those that left the motion (D > D_th = {} m at some step), the one that \
-             followed it furthest left at step {t} of {} (planning step {}, segment {} of \
-             {}{primitive})",
+            "; of those the ADMM solved that left the motion (D > D_th = {} m at some step), \
+             the one that followed it furthest left at step {t} of {} (planning step {}, \
+             segment {} of {}{primitive})",
             problem.settings().score.threshold,
             traj.len(),
             t / traj.timing.mode_steps,
@@ -175,7 +178,7 @@ fn evaluations_summary(problem: &Problem, ended: &Ended) -> String {
             traj.goals.len(),
         );
     }
-    if let Some(p) = ended.nearest {
+    if let Some(p) = ended.nearest.filter(|p| solved(p.evaluation.admm_status)) {
         out += &format!(
             "; the nearest ended D = {:.4} m from the goal",
             p.evaluation.distance
@@ -188,4 +191,13 @@ fn evaluations_summary(problem: &Problem, ended: &Ended) -> String {
         _ => "; no legal sequence was left to evaluate",
     };
     out
+}
+
+/// Whether an ADMM that ended so left forces to integrate: where it left none (infeasible, a
+/// numerical failure) the integrated motion is not a plan's, and where it went tells nothing.
+fn solved(status: AdmmStatus) -> bool {
+    !matches!(
+        status,
+        AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
+    )
 }
