@@ -201,9 +201,11 @@ pub fn markdown(h: &Header, lines: &[VariantLine], plots: &[PathBuf]) -> String 
         }
         let _ = writeln!(md, " {} |", count(None));
     }
-    let reasons = lines
-        .iter()
-        .filter_map(|l| Some((l.index, l.why.as_ref()?)));
+    // A variant's own reason (invalid, a dead end of the rules), else its search's.
+    let reasons = lines.iter().filter_map(|l| {
+        let search = l.result.as_ref().and_then(|r| r.why.as_ref());
+        Some((l.index, l.why.as_ref().or(search)?))
+    });
     let reasons: Vec<String> = reasons
         .take(10)
         .map(|(i, why)| format!("- variant {i}: {why}"))
@@ -211,7 +213,7 @@ pub fn markdown(h: &Header, lines: &[VariantLine], plots: &[PathBuf]) -> String 
     if !reasons.is_empty() {
         let _ = writeln!(
             md,
-            "\nWhy, for the first ten with no legal sequence or that could not be run:\n\n{}",
+            "\nWhy, for the first ten without a plan or that could not be run:\n\n{}",
             reasons.join("\n")
         );
     }

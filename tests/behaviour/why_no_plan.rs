@@ -134,3 +134,30 @@ fn a_suite_keeps_the_why_of_each_task_without_a_plan() {
         assert!(summary.contains(&format!("- {task}: {why}")), "{summary}");
     }
 }
+
+#[test]
+fn a_campaign_report_says_why_its_variants_have_no_plan() {
+    // Two variants of the heavy lift, heavier still: no plan for either, each with its why.
+    let dir = common::temp_dir("why_campaign");
+    let base = common::repo("scenarios/infeasible/heavy_lift.toml");
+    let file = dir.join("heavy.toml");
+    std::fs::write(
+        &file,
+        format!("base = {base:?}\ncount = 2\nseed = 3\n[task]\nmass_kg = [2.0, 3.0]\n"),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let run = common::dexplan(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{run:?}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for variant in 0..2 {
+        let line = format!("- variant {variant}: planning step 3 ");
+        assert!(report.contains(&line), "{report}");
+    }
+    assert!(report.contains("fail the force test"), "{report}");
+}
