@@ -101,7 +101,80 @@ pub fn markdown(
             .find(|p| sc_only && p.t == t && p.model == kind);
         let _ = writeln!(s, "{}", row(&cells, &Summary::of(&plain), p));
     }
+    s.push_str(&paired(runs));
     s
+}
+
+/// Resamples of the paired bootstrap.
+const RESAMPLES: usize = 10_000;
+
+/// The learned search against the untrained one run by run: for each T, the runs of the same
+/// task and search seed with both guides, how many the learned one needed fewer, as many and
+/// more evaluations for (a run out of budget counts the budget, as in the evals column), and
+/// the mean difference with a 95 % percentile-bootstrap interval over the pairs (fixed seed).
+fn paired(runs: &[Table1Run]) -> String {
+    let key = |r: &Table1Run| (r.steps, r.motion_seed, r.run.seed);
+    let mut lengths: Vec<usize> = runs.iter().map(|r| r.steps).collect();
+    lengths.sort_unstable();
+    lengths.dedup();
+    let mut out = String::new();
+    for t in lengths {
+        let diffs: Vec<f64> = (runs.iter())
+            .filter(|r| r.steps == t && r.model == "untrained")
+            .filter_map(|u| {
+                let l = (runs.iter()).find(|l| l.model != "untrained" && key(l) == key(u))?;
+                Some(l.run.evaluations as f64 - u.run.evaluations as f64)
+            })
+            .collect();
+        if diffs.is_empty() {
+            continue;
+        }
+        let count = |f: fn(f64) -> bool| diffs.iter().filter(|&&d| f(d)).count();
+        let [lo, hi] = bootstrap_mean_interval(&diffs, RESAMPLES, 0);
+        let _ = writeln!(
+            out,
+            "| {t} | {} | {} / {} / {} | {:+.2} | [{lo:+.2}, {hi:+.2}] |",
+            diffs.len(),
+            count(|d| d < 0.0),
+            count(|d| d == 0.0),
+            count(|d| d > 0.0),
+            mean(&diffs),
+        );
+    }
+    if out.is_empty() {
+        return out;
+    }
+    format!(
+        "\nThe learned search against the untrained one, run by run (the same task and search \
+         seed with both guides; a run out of budget counts the budget): the runs where it needed \
+         fewer, as many and more evaluations, and the mean difference in evaluations (learned − \
+         untrained) with its 95 % percentile-bootstrap interval over the pairs ({RESAMPLES} \
+         resamples, seed 0). An interval that holds 0 does not tell the guides apart.\n\n\
+         | T | pairs | fewer / as many / more | mean difference | 95 % interval |\n\
+         |---|---|---|---|---|\n{out}"
+    )
+}
+
+fn mean(x: &[f64]) -> f64 {
+    x.iter().sum::<f64>() / x.len() as f64
+}
+
+/// The 2.5 % and 97.5 % quantiles of the mean of `x` over `resamples` resamples with
+/// replacement drawn from `seed`.
+fn bootstrap_mean_interval(x: &[f64], resamples: usize, seed: u64) -> [f64; 2] {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| {
+            (0..x.len())
+                .map(|_| x[rng.gen_range(0..x.len())])
+                .sum::<f64>()
+                / x.len() as f64
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((q * resamples as f64) as usize).min(resamples - 1)];
+    [at(0.025), at(0.975)]
 }
 
 /// The paragraph that says how the table was made.
@@ -267,6 +340,31 @@ mod tests {
                 error_deg: 0.1,
             },
         }
+    }
+
+    #[test]
+    fn the_paired_comparison_counts_each_pair_and_its_interval_holds_the_mean() {
+        // Four tasks: the learned search needs 1 fewer, as many, 2 more and 1 more.
+        let mut runs = Vec::new();
+        for (seed, (u, l)) in [(3, 2), (1, 1), (1, 3), (2, 3)].into_iter().enumerate() {
+            let mut a = run(SearchStatus::Found, u);
+            a.motion_seed = seed as u64;
+            let mut b = run(SearchStatus::Found, l);
+            b.motion_seed = seed as u64;
+            b.model = "sc96".into();
+            runs.extend([a, b]);
+        }
+        let text = paired(&runs);
+        let row = text.lines().find(|l| l.starts_with("| 96 |")).unwrap();
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(cells[2], "4");
+        assert_eq!(cells[3], "1 / 1 / 2");
+        // The mean difference is the difference of the two guides' averages, 9/4 − 7/4.
+        assert_eq!(cells[4], "+0.50");
+        let [lo, hi] = bootstrap_mean_interval(&[-1.0, 0.0, 2.0, 1.0], RESAMPLES, 0);
+        assert!(lo < 0.5 && 0.5 < hi && lo >= -1.0 && hi <= 2.0, "{lo} {hi}");
+        // Every pair alike: the interval is that one value.
+        assert_eq!(bootstrap_mean_interval(&[2.0; 5], 100, 1), [2.0, 2.0]);
     }
 
     #[test]
