@@ -113,6 +113,11 @@ pub struct TrainArgs {
     /// The recurrent layer reads only the last this many modes chosen (0: every one).
     #[arg(long, default_value_t = 0)]
     history: usize,
+    /// Go on training from this model's weights (a later self-play round): its layer sizes,
+    /// goal encoding, history and goal normalisation are kept, and of its own data files (give
+    /// all or none) it keeps the motions it held out for validation.
+    #[arg(long, conflicts_with_all = ["goal_encoding", "history"])]
+    start: Option<PathBuf>,
     /// Adam step size.
     #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
     learning_rate: f64,
@@ -152,6 +157,7 @@ impl TrainArgs {
                 },
                 ..TrainSettings::default()
             },
+            start: self.start,
         };
         let verbose = self.verbose;
         let report = train(&command, &mut |e| {

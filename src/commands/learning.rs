@@ -4,8 +4,10 @@
 use super::CommandError;
 use crate::learn::calibration::{Calibration, calibrate as measure};
 use crate::learn::{
-    self, CollectSettings, Dataset, EpochLog, Learned, Model, TaskRecord, TrainSettings,
+    self, CollectSettings, Dataset, EpochLog, LearnError, Learned, Model, StartModel, TaskRecord,
+    TrainSettings,
 };
+use crate::scenario::file_digest;
 use std::fmt;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -105,6 +107,8 @@ pub struct TrainCommand {
     pub out: PathBuf,
     /// Seed, epochs, patience, batch, step size, gate precision.
     pub settings: TrainSettings,
+    /// A model to go on training from (a later self-play round; [`learn::fine_tune`]).
+    pub start: Option<PathBuf>,
 }
 
 /// A trained and written model.
@@ -129,7 +133,23 @@ pub fn train(
         .iter()
         .map(|p| Dataset::load(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let model = learn::train(&datasets, &c.settings, each)?;
+    let model = match &c.start {
+        None => learn::train(&datasets, &c.settings, each)?,
+        Some(file) => {
+            let start = Model::load(file)?;
+            let settings = TrainSettings {
+                start: Some(StartModel {
+                    file: file.display().to_string(),
+                    sha256: file_digest(file).map_err(|e| LearnError::Io {
+                        file: file.clone(),
+                        source: e,
+                    })?,
+                }),
+                ..c.settings.clone()
+            };
+            learn::fine_tune(&datasets, &settings, &start, file, each)?
+        }
+    };
     model.save(&c.out)?;
     Ok(TrainReport {
         model,

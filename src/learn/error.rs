@@ -177,6 +177,36 @@ pub enum ModelFault {
         /// The task's count.
         task_value: usize,
     },
+    /// A start model of training trained for another hand, object or goal horizon than the
+    /// data.
+    #[error("the model was trained for {model} {what}, the data `{data}` have {data_value}")]
+    OtherData {
+        /// The model's count.
+        model: usize,
+        /// What is counted.
+        what: &'static str,
+        /// The first data file.
+        data: String,
+        /// The data's count.
+        data_value: usize,
+    },
+    /// A start model's own data files given only in part or in another version, so that the
+    /// motions it was validated on cannot be held out as it held them out.
+    #[error(
+        "it was trained on {files} ({tasks} tasks, {samples} samples); the data given hold {given_tasks} tasks and {given_samples} samples of those files: give all of them, as they were, or none"
+    )]
+    OtherStartData {
+        /// Its data files.
+        files: String,
+        /// Their tasks as it records them.
+        tasks: usize,
+        /// Their samples as it records them.
+        samples: usize,
+        /// Tasks of those files in the data given.
+        given_tasks: usize,
+        /// Samples of those files in the data given.
+        given_samples: usize,
+    },
 }
 
 /// Why stored parameters do not make a network of the given layer sizes.

@@ -21,5 +21,5 @@ pub use data::{Dataset, Sample, TaskRecord, collect};
 pub use error::{DataFault, LearnError, ModelFault, ParameterFault};
 pub use model::{Learned, Model, Prediction, load_guide};
 pub use net::NetConfig;
-pub use records::{CollectSettings, DataSummary, FitReport, TrainSettings};
-pub use train::{EpochLog, train};
+pub use records::{CollectSettings, DataSummary, FitReport, StartModel, TrainSettings};
+pub use train::{EpochLog, fine_tune, train};

@@ -149,6 +149,20 @@ pub struct TrainSettings {
     pub gate_precision: f64,
     /// Layer sizes.
     pub net: NetConfig,
+    /// The model whose weights this training went on from (a later self-play round); none:
+    /// weights drawn from the seed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<StartModel>,
+}
+
+/// The model a training went on from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartModel {
+    /// The model file, as given to `dexplan train --start`.
+    pub file: String,
+    /// SHA-256 of its bytes.
+    pub sha256: String,
 }
 
 impl Default for TrainSettings {
@@ -167,6 +181,7 @@ impl Default for TrainSettings {
             weight_positives: true,
             gate_precision: 0.9,
             net: NetConfig::default(),
+            start: None,
         }
     }
 }

@@ -5,7 +5,7 @@
 //! task, early stopping on the validation loss.
 
 use super::data::{Dataset, Sample, TaskRecord};
-use super::error::{DataFault, LearnError};
+use super::error::{DataFault, LearnError, ModelFault};
 use super::features::{ActionSpace, recent};
 use super::infer::sigmoid;
 use super::model::{Model, ModelInfo};
@@ -47,14 +47,101 @@ pub fn train(
 ) -> Result<Model, LearnError> {
     settings.validate()?;
     let hand = Hand::common(data)?;
-    let split = Split::by_motion(data, settings);
+    let split = Split::new(data, settings, None);
     let norm = Normalization::of(split.fit.iter().map(|s| &s.goal), settings.goal_encoding);
+    fit_both(data, settings, hand, split, norm, None, log)
+}
+
+/// Trains both networks further from the weights of `start` (read from `start_file`): a later
+/// self-play round. The networks keep its layer sizes, goal encoding, history window and goal
+/// normalisation (the settings' own are replaced by its; dropout, step size and the rest are
+/// the settings'). The motions it held out stay held out: data files it was trained on are
+/// split as it split them (they must be the same data: tasks and samples as it records), the
+/// other files' motions by the settings' seed. Its weights are epoch 0 of each network, kept
+/// when no epoch of the new training scores better on the validation samples.
+pub fn fine_tune(
+    data: &[Dataset],
+    settings: &TrainSettings,
+    start: &Model,
+    start_file: &std::path::Path,
+    log: &mut dyn FnMut(&EpochLog),
+) -> Result<Model, LearnError> {
+    let from = &start.info.training;
+    let settings = TrainSettings {
+        goal_encoding: from.goal_encoding,
+        history: from.history,
+        net: super::net::NetConfig {
+            dropout: settings.net.dropout,
+            ..from.net.clone()
+        },
+        ..settings.clone()
+    };
+    settings.validate()?;
+    let hand = Hand::common(data)?;
+    let bad = |field, reason| LearnError::Model {
+        file: start_file.to_path_buf(),
+        field,
+        reason,
+    };
+    let theirs = Hand {
+        fingers: start.info.fingers,
+        regions: start.info.regions,
+        goal_horizon: start.info.goal_horizon,
+    };
+    for (field, what, model, data_value) in [
+        ("info.fingers", "fingers", theirs.fingers, hand.fingers),
+        ("info.regions", "regions", theirs.regions, hand.regions),
+        (
+            "info.goal_horizon",
+            "goal-horizon steps",
+            theirs.goal_horizon,
+            hand.goal_horizon,
+        ),
+    ] {
+        if model != data_value {
+            let data = data[0].file.display().to_string();
+            return Err(bad(
+                field,
+                ModelFault::OtherData {
+                    model,
+                    what,
+                    data,
+                    data_value,
+                },
+            ));
+        }
+    }
+    let seen = StartSplit::of(data, start).map_err(|reason| bad("info.data", reason))?;
+    let split = Split::new(data, &settings, Some(seen));
+    let nets = [&start.classifier, &start.policy_value];
+    let norm = start.info.normalization.clone();
+    fit_both(data, &settings, hand, split, norm, Some(nets), log)
+}
+
+/// Fits the classifier, sets its gate and fits the policy-value network: from drawn weights,
+/// or from `start`'s networks (classifier, policy-value).
+fn fit_both(
+    data: &[Dataset],
+    settings: &TrainSettings,
+    hand: Hand,
+    split: Split<'_>,
+    norm: Normalization,
+    start: Option<[&Net; 2]>,
+    log: &mut dyn FnMut(&EpochLog),
+) -> Result<Model, LearnError> {
     let ctx = Fit {
         settings,
         norm: &norm,
         actions: ActionSpace::new(hand.fingers, hand.regions).len(),
     };
-    let classifier = ctx.run(NetKind::Classifier, &split.fit, &split.validation, log)?;
+    let from = |i: usize| start.map(|nets| nets[i]);
+    let classifier = ctx.run(
+        NetKind::Classifier,
+        &split.fit,
+        &split.validation,
+        from(0),
+        log,
+    )?;
     let gate_on = if split.validation.is_empty() {
         &split.fit
     } else {
@@ -65,6 +152,7 @@ pub fn train(
         NetKind::PolicyValue,
         &positives(&split.fit),
         &positives(&split.validation),
+        from(1),
         log,
     )?;
     let info = ModelInfo {
@@ -131,19 +219,26 @@ struct Split<'a> {
 
 impl<'a> Split<'a> {
     /// Holds out the settings' `validation` share of the motions (at least one left to fit),
-    /// drawn with its seed.
-    fn by_motion(data: &'a [Dataset], settings: &TrainSettings) -> Self {
-        let samples = || data.iter().flat_map(|d| d.samples());
-        let mut order: Vec<u64> = samples().map(|s| s.motion).collect();
-        order.sort_unstable();
-        order.dedup();
-        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-        order.shuffle(&mut rng);
-        let held = ((order.len() as f64) * settings.validation).round() as usize;
-        let held = held.min(order.len().saturating_sub(1));
-        let held_out: HashSet<u64> = order[..held].iter().copied().collect();
+    /// drawn with its seed; with `start`, the files a start model was trained on keep its split
+    /// and only the other files' motions are drawn.
+    fn new(data: &'a [Dataset], settings: &TrainSettings, start: Option<StartSplit>) -> Self {
+        let (mut held_out, mut held) = (HashSet::new(), 0);
+        let drawn: Vec<&Dataset> = match &start {
+            Some(seen) => {
+                held_out.extend(seen.held_out.iter().copied());
+                held += seen.held_out.len();
+                (data.iter().enumerate())
+                    .filter(|(i, _)| !seen.files.contains(i))
+                    .map(|(_, d)| d)
+                    .collect()
+            }
+            None => data.iter().collect(),
+        };
+        let own = held_out_motions(&drawn, settings.seed, settings.validation);
+        held += own.len();
+        held_out.extend(own);
         let (mut validation, mut fit) = (Vec::new(), Vec::new());
-        for s in samples() {
+        for s in data.iter().flat_map(|d| d.samples()) {
             if held_out.contains(&s.motion) {
                 validation.push(s.sample);
             } else {
@@ -155,6 +250,66 @@ impl<'a> Split<'a> {
             validation,
             held_tasks: held,
         }
+    }
+}
+
+/// The `share` of the motions of `data` held out for validation (at least one left to fit),
+/// drawn with `seed`.
+fn held_out_motions(data: &[&Dataset], seed: u64, share: f64) -> HashSet<u64> {
+    let mut order: Vec<u64> = data
+        .iter()
+        .flat_map(|d| d.samples())
+        .map(|s| s.motion)
+        .collect();
+    order.sort_unstable();
+    order.dedup();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    order.shuffle(&mut rng);
+    let held = ((order.len() as f64) * share).round() as usize;
+    let held = held.min(order.len().saturating_sub(1));
+    order[..held].iter().copied().collect()
+}
+
+/// The split a start model made of its own data files, where they are among the data.
+struct StartSplit {
+    /// Indices of its data files in the data.
+    files: Vec<usize>,
+    /// The motions it held out.
+    held_out: HashSet<u64>,
+}
+
+impl StartSplit {
+    /// Finds the start model's data files among `data` (by the name it records); either all
+    /// of them or none must be there, with the tasks and samples it records.
+    fn of(data: &[Dataset], start: &Model) -> Result<Self, ModelFault> {
+        let record = &start.info.data;
+        let files: Vec<usize> = (data.iter().enumerate())
+            .filter(|(_, d)| record.files.contains(&d.file.display().to_string()))
+            .map(|(i, _)| i)
+            .collect();
+        let theirs: Vec<&Dataset> = files.iter().map(|&i| &data[i]).collect();
+        if files.is_empty() {
+            return Ok(Self {
+                files,
+                held_out: HashSet::new(),
+            });
+        }
+        let tasks: usize = theirs.iter().map(|d| d.tasks.len()).sum();
+        let samples: usize = theirs.iter().map(|d| d.samples().count()).sum();
+        if files.len() != record.files.len() || tasks != record.tasks || samples != record.samples {
+            return Err(ModelFault::OtherStartData {
+                files: record.files.join(", "),
+                tasks: record.tasks,
+                samples: record.samples,
+                given_tasks: tasks,
+                given_samples: samples,
+            });
+        }
+        let training = &start.info.training;
+        Ok(Self {
+            files,
+            held_out: held_out_motions(&theirs, training.seed, training.validation),
+        })
     }
 }
 
@@ -214,11 +369,15 @@ impl Fit<'_> {
         kind: NetKind,
         fit_set: &[&Sample],
         val: &[&Sample],
+        start: Option<&Net>,
         log: &mut dyn FnMut(&EpochLog),
     ) -> Result<Fitted, LearnError> {
         let s = self.settings;
         let seed = s.seed ^ (kind as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let net = Net::init(kind, &s.net, self.actions, seed)?;
+        let net = match start {
+            Some(from) => from.snapshot()?,
+            None => Net::init(kind, &s.net, self.actions, seed)?,
+        };
         let best = net.snapshot()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let weight = self.positive_weight(kind, fit_set);
@@ -239,6 +398,24 @@ impl Fit<'_> {
         let mut opt = AdamW::new(net.vars(), params)?;
         let mut order: Vec<usize> = (0..fit_set.len()).collect();
         let (mut best_loss, mut since) = (f64::INFINITY, 0);
+        if start.is_some() {
+            // Epoch 0: the start model's weights, the score to beat.
+            let train_loss = self.score(&net, fit_set, weight)?.loss;
+            let score = self.validation_score(&net, fit_set, val, weight, train_loss)?;
+            best_loss = score.loss;
+            report.validation_loss = score.loss;
+            report.validation_accuracy = score.accuracy;
+            report.train_loss = train_loss;
+            log(&EpochLog {
+                net: kind,
+                epoch: 0,
+                train_loss,
+                validation_loss: score.loss,
+                validation_accuracy: score.accuracy,
+                best: true,
+                seconds: 0.0,
+            });
+        }
         for epoch in 1..=s.epochs {
             order.shuffle(&mut rng);
             let t0 = std::time::Instant::now();

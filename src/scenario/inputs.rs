@@ -31,10 +31,7 @@ impl Inputs {
             hash.update(b"\0finger model\0");
             hash.update(std::fs::read(file).unwrap_or_default());
         }
-        let model = match model {
-            Some(file) => Some(hex(&Sha256::digest(std::fs::read(file)?))),
-            None => None,
-        };
+        let model = model.map(file_digest).transpose()?;
         Ok(Self {
             scenario: hex(&hash.finalize()),
             model,
@@ -53,6 +50,11 @@ impl Inputs {
             _ => Some("another model file"),
         }
     }
+}
+
+/// The SHA-256 of a file's bytes, in hex.
+pub fn file_digest(file: &Path) -> std::io::Result<String> {
+    Ok(hex(&Sha256::digest(std::fs::read(file)?)))
 }
 
 fn hex(bytes: &[u8]) -> String {

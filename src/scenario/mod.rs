@@ -8,7 +8,7 @@ mod schema;
 mod suite;
 
 pub use goal::{Candidate, GoalSpec, GoalTask, Judgement, Kept, MotionSearch, MotionTried};
-pub use inputs::Inputs;
+pub use inputs::{Inputs, file_digest};
 pub use schema::{
     FingerBaseSpec, FingersSpec, GroundSpec, MAX_STEPS, MotionSpec, ObjectSpec, RandomMotionSpec,
     RegionsSpec, ScenarioFile, SegmentSpec,

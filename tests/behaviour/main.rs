@@ -46,5 +46,6 @@ mod sim_backends;
 mod sim_cli;
 mod staged_search;
 mod suite_resume;
+mod training_rounds;
 mod turned_pivot;
 mod why_no_plan;

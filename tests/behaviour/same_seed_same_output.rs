@@ -129,6 +129,7 @@ fn collection_and_training_repeat_exactly_and_the_model_guides_table1() {
             data: vec![data.clone()],
             out: out.clone(),
             settings: settings.clone(),
+            start: None,
         };
         let mut epochs = 0;
         let report = train(&c, &mut |_| epochs += 1).unwrap();
