@@ -279,12 +279,13 @@ struct StartSplit {
 }
 
 impl StartSplit {
-    /// Finds the start model's data files among `data` (by the name it records); either all
-    /// of them or none must be there, with the tasks and samples it records.
+    /// Finds the start model's data files among `data` by the collection settings it records
+    /// (the same collection under another path is found); either all of them or none must be
+    /// there, with the tasks and samples it records.
     fn of(data: &[Dataset], start: &Model) -> Result<Self, ModelFault> {
         let record = &start.info.data;
         let files: Vec<usize> = (data.iter().enumerate())
-            .filter(|(_, d)| record.files.contains(&d.file.display().to_string()))
+            .filter(|(_, d)| record.settings.contains(&d.settings))
             .map(|(i, _)| i)
             .collect();
         let theirs: Vec<&Dataset> = files.iter().map(|&i| &data[i]).collect();

@@ -1,5 +1,6 @@
 //! A later training round goes on from a model's weights: the motions that model held out stay
-//! held out (its validation loss is the new training's epoch 0), new files' motions are split
+//! held out (its validation loss is the new training's epoch 0, whatever the new seed and the
+//! data file's name), new files' motions are split
 //! by the new seed, the model file records where it started, and a start model of another hand
 //! or with its own data given in part is refused naming the field.
 
@@ -91,8 +92,11 @@ fn close(a: f64, b: f64) -> bool {
 fn the_start_models_validation_loss_is_epoch_zero_whatever_the_new_seed() {
     let first = toy("first.jsonl", 0, 2);
     let start = train(std::slice::from_ref(&first), &settings(0), &mut |_| {}).unwrap();
-    for seed in [0, 7] {
-        let (model, logs) = go_on(std::slice::from_ref(&first), seed, &start).unwrap();
+    // The same collection under another name is found by its settings.
+    let mut moved = first.clone();
+    moved.file = PathBuf::from("elsewhere/first.jsonl");
+    for (seed, data) in [(0, &first), (7, &first), (7, &moved)] {
+        let (model, logs) = go_on(std::slice::from_ref(data), seed, &start).unwrap();
         let zero: Vec<&EpochLog> = logs.iter().filter(|e| e.epoch == 0).collect();
         assert_eq!(zero.len(), 2, "each network logs its start as epoch 0");
         // Only the same held-out motions and the same weights give the loss it recorded.
