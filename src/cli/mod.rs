@@ -67,6 +67,11 @@ enum Command {
     /// lengths planned by the untrained and the learned search; writes the report with the
     /// paper's numbers beside.
     Table1(tables::Table1Args),
+    /// Sets the learned runs of one `table1` runs file against each guide's runs of another on
+    /// the same tasks and search seeds (e.g. a new model's `--learned-only` runs against an
+    /// earlier report): per T the pairs, fewer / as many / more evaluations, the mean
+    /// difference and its 95 % bootstrap interval.
+    PairRuns(tables::PairRunsArgs),
 }
 
 impl Cli {
@@ -85,6 +90,7 @@ impl Cli {
             Command::Train(a) => a.run(),
             Command::Calibrate(a) => a.run(),
             Command::Table1(a) => a.run(),
+            Command::PairRuns(a) => a.run(),
             Command::Campaign(a) => a.run(),
             Command::Merge(a) => a.run(),
         }

@@ -1,7 +1,9 @@
 //! `table3` and `table1`.
 
 use super::command_line;
-use dexplan::commands::tables::{Table1Command, Table3Command, table1_command, table3_command};
+use dexplan::commands::tables::{
+    PairRunsCommand, Table1Command, Table3Command, pair_runs, table1_command, table3_command,
+};
 use dexplan::experiment::table1::Table1Settings;
 use dexplan::motion::Primitive;
 use std::path::PathBuf;
@@ -97,6 +99,32 @@ impl Table1Args {
         };
         let files = table1_command(&command, &mut |e| println!("{e}"))?;
         print!("{files}");
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// `dexplan pair-runs`.
+#[derive(clap::Args)]
+pub struct PairRunsArgs {
+    /// Runs file (`.jsonl` beside a `table1` report) whose learned runs are judged, e.g. of
+    /// `table1 --learned-only --model NEW`.
+    runs: PathBuf,
+    /// Runs file of an earlier report with the same table settings, whose runs of each guide
+    /// they are set against.
+    base: PathBuf,
+    /// Markdown file to write the comparison to as well.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl PairRunsArgs {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let command = PairRunsCommand {
+            runs: self.runs,
+            base: self.base,
+            out: self.out,
+        };
+        print!("{}", pair_runs(&command)?);
         Ok(ExitCode::SUCCESS)
     }
 }

@@ -93,6 +93,24 @@ pub enum CommandError {
     /// A campaign's lines file was refused or could not be written.
     #[error(transparent)]
     Campaign(Box<crate::campaign::run::CampaignError>),
+    /// A line of a table's runs file that is not a run.
+    #[error("{}:{line}: not a run of a table: {source}", path.display())]
+    RunsLine {
+        /// The runs file.
+        path: PathBuf,
+        /// Its line (1-based).
+        line: usize,
+        /// Why.
+        source: serde_json::Error,
+    },
+    /// Two runs files without a run of the same T, task and search seed.
+    #[error("{} and {}: no learned run of the first has a run of the same T, motion seed and search seed in the second", runs.display(), base.display())]
+    NoPairs {
+        /// The file of the learned runs.
+        runs: PathBuf,
+        /// The file compared against.
+        base: PathBuf,
+    },
     /// An output file could not be written or removed.
     #[error("{file}: cannot write: {source}")]
     Write {

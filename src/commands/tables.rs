@@ -1,6 +1,6 @@
 //! `table3` and `table1`: the paper's tables reproduced and written next to its numbers.
 
-use super::{CommandError, at_least_one, write_report};
+use super::{CommandError, at_least_one, write_file, write_report};
 use crate::experiment::table1::{
     NamedGuide, Table1Run, Table1Settings, TestTasks, run_table1, test_tasks,
 };
@@ -12,7 +12,7 @@ use crate::plan::policy::Uniform;
 use crate::report::{table1, table3};
 use crate::scenario::{Scenario, Suite};
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// What `table3` does.
@@ -231,4 +231,50 @@ fn model_notes(c: &Table1Command, learned: &Learned, wall_s: f64) -> String {
         i.policy_value.validation_accuracy,
         wall_s
     )
+}
+
+/// What `pair-runs` does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairRunsCommand {
+    /// The runs file whose learned runs are judged (from `table1`, e.g. `--learned-only`).
+    pub runs: PathBuf,
+    /// The runs file they are set against (an earlier report's, of the same settings).
+    pub base: PathBuf,
+    /// Where to write the comparison (Markdown), if anywhere.
+    pub out: Option<PathBuf>,
+}
+
+/// Reads both runs files and sets the learned runs of the one against every guide's runs of
+/// the other, task by task and seed by seed; the Markdown, also written to `out`.
+pub fn pair_runs(c: &PairRunsCommand) -> Result<String, CommandError> {
+    let runs = read_runs(&c.runs)?;
+    let base = read_runs(&c.base)?;
+    let text = table1::runs_compared(&c.base, &base, &c.runs, &runs).ok_or_else(|| {
+        CommandError::NoPairs {
+            runs: c.runs.clone(),
+            base: c.base.clone(),
+        }
+    })?;
+    if let Some(out) = &c.out {
+        write_file(out, &text)?;
+    }
+    Ok(text)
+}
+
+/// The runs of a table's runs file, one per non-empty line.
+fn read_runs(path: &Path) -> Result<Vec<Table1Run>, CommandError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CommandError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    (text.lines().enumerate())
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|source| CommandError::RunsLine {
+                path: path.to_path_buf(),
+                line: i + 1,
+                source,
+            })
+        })
+        .collect()
 }

@@ -8,10 +8,10 @@ pub mod table3;
 
 use crate::plan::Problem;
 use crate::plan::mcts::{SearchOutcome, SearchStatus};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Which optimiser constraints a run used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Constraints {
     /// The paper's problem: exact friction cones, no floor on ground normal forces, pinches anywhere.
@@ -51,8 +51,9 @@ impl Constraints {
     }
 }
 
-/// One planning run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One planning run (read back from a report's runs file, where a plan's missing errors are
+/// `null`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Run {
     /// Constraints the optimiser used.
     pub constraints: Constraints,
@@ -67,9 +68,16 @@ pub struct Run {
     /// Wall time of the search [s].
     pub time_s: f64,
     /// Position error of the plan found [cm].
+    #[serde(deserialize_with = "nan_when_null")]
     pub error_cm: f64,
     /// Angle error of the plan found [deg].
+    #[serde(deserialize_with = "nan_when_null")]
     pub error_deg: f64,
+}
+
+/// A number written as JSON, where NaN is written `null`.
+fn nan_when_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl Run {

@@ -12,7 +12,7 @@ use crate::plan::modes::ModeRules;
 use crate::plan::policy::PolicyValue;
 use crate::plan::stages::plan;
 use crate::pool;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -68,8 +68,8 @@ pub fn test_seed(segments: usize, i: usize) -> u64 {
     TEST_SEED_BASE + 1000 * segments as u64 + i as u64
 }
 
-/// One planning run of the table.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One planning run of the table (a line of its runs file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Table1Run {
     /// Segments in the composite.
     pub segments: usize,

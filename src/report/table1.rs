@@ -113,17 +113,41 @@ const RESAMPLES: usize = 10_000;
 /// more evaluations for (a run out of budget counts the budget, as in the evals column), and
 /// the mean difference with a 95 % percentile-bootstrap interval over the pairs (fixed seed).
 fn paired(runs: &[Table1Run]) -> String {
+    let (base, new): (Vec<&Table1Run>, Vec<&Table1Run>) =
+        runs.iter().partition(|r| r.model == "untrained");
+    let rows = paired_rows(&base, &new);
+    if rows.is_empty() {
+        return rows;
+    }
+    format!(
+        "\nThe learned search against the untrained one, run by run (the same task and search \
+         seed with both guides; a run out of budget counts the budget): the runs where it needed \
+         fewer, as many and more evaluations, and the mean difference in evaluations (learned − \
+         untrained) with its 95 % percentile-bootstrap interval over the pairs ({RESAMPLES} \
+         resamples, seed 0). An interval that holds 0 does not tell the guides apart.\n\n\
+         {PAIRED_HEADER}{rows}"
+    )
+}
+
+/// The head of a table of [`paired_rows`].
+const PAIRED_HEADER: &str = "| T | pairs | fewer / as many / more | mean difference | 95 % interval |\n\
+                             |---|---|---|---|---|\n";
+
+/// One row per T of the runs `new` against the runs `base` of the same T, motion seed and
+/// search seed: the pairs, how many `new` needed fewer, as many and more evaluations for, the
+/// mean difference (new − base) and its 95 % percentile-bootstrap interval; none without pairs.
+fn paired_rows(base: &[&Table1Run], new: &[&Table1Run]) -> String {
     let key = |r: &Table1Run| (r.steps, r.motion_seed, r.run.seed);
-    let mut lengths: Vec<usize> = runs.iter().map(|r| r.steps).collect();
+    let mut lengths: Vec<usize> = new.iter().map(|r| r.steps).collect();
     lengths.sort_unstable();
     lengths.dedup();
     let mut out = String::new();
     for t in lengths {
-        let diffs: Vec<f64> = (runs.iter())
-            .filter(|r| r.steps == t && r.model == "untrained")
-            .filter_map(|u| {
-                let l = (runs.iter()).find(|l| l.model != "untrained" && key(l) == key(u))?;
-                Some(l.run.evaluations as f64 - u.run.evaluations as f64)
+        let diffs: Vec<f64> = (new.iter())
+            .filter(|r| r.steps == t)
+            .filter_map(|n| {
+                let b = base.iter().find(|b| key(b) == key(n))?;
+                Some(n.run.evaluations as f64 - b.run.evaluations as f64)
             })
             .collect();
         if diffs.is_empty() {
@@ -141,18 +165,43 @@ fn paired(runs: &[Table1Run]) -> String {
             mean(&diffs),
         );
     }
-    if out.is_empty() {
-        return out;
+    out
+}
+
+/// The learned runs of one runs file (`new`, read from `new_file`) against each guide's runs of
+/// another (`base`) on the same tasks and search seeds: per guide of `base`, the table of
+/// [`paired_rows`]; none when no run pairs. Made for judging a model with `table1 --learned-only` against an earlier report, whose untrained runs do not
+/// depend on the model.
+pub fn runs_compared(
+    base_file: &Path,
+    base: &[Table1Run],
+    new_file: &Path,
+    new: &[Table1Run],
+) -> Option<String> {
+    let learned: Vec<&Table1Run> = new.iter().filter(|r| r.model != "untrained").collect();
+    let mut guides: Vec<&str> = base.iter().map(|r| r.model.as_str()).collect();
+    guides.sort_unstable();
+    guides.dedup();
+    let mut s = format!(
+        "# The learned runs of `{}` against the runs of `{}`\n\nRun by run, the same T, motion \
+         seed and search seed (a run out of budget counts the budget; both files must come from \
+         the same table settings): the runs where the learned search of the first file needed \
+         fewer, as many and more evaluations than the guide of the second, and the mean \
+         difference (first − second) with its 95 % percentile-bootstrap interval over the pairs \
+         ({RESAMPLES} resamples, seed 0).\n",
+        new_file.display(),
+        base_file.display()
+    );
+    let mut paired = false;
+    for guide in guides {
+        let theirs: Vec<&Table1Run> = base.iter().filter(|r| r.model == guide).collect();
+        let rows = paired_rows(&theirs, &learned);
+        if !rows.is_empty() {
+            paired = true;
+            let _ = write!(s, "\nAgainst its `{guide}` runs:\n\n{PAIRED_HEADER}{rows}");
+        }
     }
-    format!(
-        "\nThe learned search against the untrained one, run by run (the same task and search \
-         seed with both guides; a run out of budget counts the budget): the runs where it needed \
-         fewer, as many and more evaluations, and the mean difference in evaluations (learned − \
-         untrained) with its 95 % percentile-bootstrap interval over the pairs ({RESAMPLES} \
-         resamples, seed 0). An interval that holds 0 does not tell the guides apart.\n\n\
-         | T | pairs | fewer / as many / more | mean difference | 95 % interval |\n\
-         |---|---|---|---|---|\n{out}"
-    )
+    paired.then_some(s)
 }
 
 fn mean(x: &[f64]) -> f64 {

@@ -28,6 +28,7 @@ mod mcts_search;
 mod mixed_composites;
 mod mode_tests_ahead;
 mod motion_derivatives;
+mod paired_runs;
 mod pinch_height;
 mod plan_cli;
 mod plan_file_validation;
