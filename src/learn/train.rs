@@ -1,4 +1,5 @@
-//! Training (SPEC §5): the value classifier and the policy-value network, seeded.
+//! Training (SPEC §5): the value classifier and the policy-value network, seeded, from drawn
+//! weights or on from an earlier model's (a later self-play round, [`fine_tune`]).
 //!
 //! The classifier trains on every sample with positives weighted by the class ratio, the
 //! policy-value network on the positive samples only; Adam, mini-batches, a validation split by
