@@ -133,11 +133,11 @@ fn paired(runs: &[Table1Run]) -> String {
 const PAIRED_HEADER: &str = "| T | pairs | fewer / as many / more | mean difference | 95 % interval |\n\
                              |---|---|---|---|---|\n";
 
-/// One row per T of the runs `new` against the runs `base` of the same T, motion seed and
-/// search seed: the pairs, how many `new` needed fewer, as many and more evaluations for, the
+/// One row per T of the runs `new` against the runs `base` of the same T, motion seed, search
+/// seed and task name (an SC and a mixed composite of one seed are not the same task): the pairs, how many `new` needed fewer, as many and more evaluations for, the
 /// mean difference (new − base) and its 95 % percentile-bootstrap interval; none without pairs.
 fn paired_rows(base: &[&Table1Run], new: &[&Table1Run]) -> String {
-    let key = |r: &Table1Run| (r.steps, r.motion_seed, r.run.seed);
+    let key = |r: &Table1Run| (r.steps, r.motion_seed, r.run.seed, r.run.task.clone());
     let mut lengths: Vec<usize> = new.iter().map(|r| r.steps).collect();
     lengths.sort_unstable();
     lengths.dedup();

@@ -1,6 +1,7 @@
 //! `pair-runs` sets a runs file's learned runs against each guide's runs of another, task by
 //! task and seed by seed: counts and mean differences as computed here by hand, a line that is
-//! not a run named by file and line, and files without a common run refused.
+//! not a run named by file and line, and files without a common run (an SC table against a mixed
+//! one included) refused.
 
 use crate::common;
 
@@ -112,5 +113,9 @@ fn a_bad_line_is_named_and_files_without_a_common_run_are_refused() {
         other => panic!("expected a bad line 2, got {other:?}"),
     }
     write(&c.base, &[line("untrained", 1002000, 0, "found", 1)]);
+    assert!(matches!(pair_runs(&c), Err(CommandError::NoPairs { .. })));
+    // The same T and seeds of a mixed composite are another task.
+    let mixed = line("untrained", 1002005, 0, "found", 1).replace("SCx2", "MIXx2");
+    write(&c.base, &[mixed]);
     assert!(matches!(pair_runs(&c), Err(CommandError::NoPairs { .. })));
 }
