@@ -431,6 +431,7 @@ fn learning_seeds(dir: &Path) -> (String, String) {
         seed: 5,
         temperature: 0.1,
         model: None,
+        paths: false,
     };
     collect(&settings, &data, 1, true, &mut |_| {}).expect("seed data collected");
     let dataset = Dataset::load(&data).expect("seed data loads");

@@ -50,6 +50,10 @@ pub struct CollectArgs {
     /// Guide the searches with this model (a second self-play round).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Also a sample of every state on a feasible sequence that the tree did not expand (a
+    /// long task's deep states; positive, the target the mode taken next).
+    #[arg(long)]
+    paths: bool,
 }
 
 impl CollectArgs {
@@ -65,6 +69,7 @@ impl CollectArgs {
                 seed: self.seed,
                 temperature: self.temperature,
                 model: self.model,
+                paths: self.paths,
             },
             out: self.out,
             workers: self.workers,
@@ -118,6 +123,9 @@ pub struct TrainArgs {
     /// all or none) it keeps the motions it held out for validation.
     #[arg(long, conflicts_with_all = ["goal_encoding", "history"])]
     start: Option<PathBuf>,
+    /// With --start: keep its classifier and gate and train the policy-value network only.
+    #[arg(long, requires = "start")]
+    keep_classifier: bool,
     /// Adam step size.
     #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
     learning_rate: f64,
@@ -151,6 +159,7 @@ impl TrainArgs {
                 learning_rate: self.learning_rate,
                 weight_decay: self.weight_decay,
                 gate_precision: self.gate_precision,
+                keep_classifier: self.keep_classifier,
                 net: NetConfig {
                     dropout: self.dropout,
                     ..NetConfig::default()

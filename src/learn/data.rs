@@ -1,8 +1,9 @@
 //! Self-play data collection (paper III-A-5, SPEC §5) into versioned JSON-lines files.
 //!
 //! PVMCTS runs in training mode (guided by the untrained guide, or by a model in a later round)
-//! on random SC composites; every expanded node of each tree is one sample, and a collection cut
-//! short resumes.
+//! on random SC composites; every expanded node of each tree is one sample (with
+//! [`CollectSettings::paths`] also every other state on a feasible evaluated sequence), and a
+//! collection cut short resumes.
 //!
 //! A sample is the state (modes chosen so far), its goal λ_n, its legal actions, the policy
 //! target (the children's visit counts, normalised), the value target (the node's mean backed-up
@@ -22,7 +23,7 @@ use crate::pool;
 use crate::scenario::Inputs;
 use crate::scenario::MAX_STEPS;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeSet, HashMap, HashSet};
 use std::fs::File;
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
@@ -378,15 +379,49 @@ fn sample_of(
     })
 }
 
-/// The samples of one search: every expanded node.
-fn samples_of(problem: &Problem, search: &Search, space: &ActionSpace) -> Vec<Sample> {
+/// The samples of one search: every expanded node and, with `paths`, every other state on a
+/// feasible evaluated sequence ([`CollectSettings::paths`]).
+fn samples_of(problem: &Problem, search: &Search, space: &ActionSpace, paths: bool) -> Vec<Sample> {
     let outcome = search.outcome();
     let best = best_through(&outcome, space);
-    search
-        .expanded_nodes()
-        .iter()
+    let nodes = search.expanded_nodes();
+    let mut samples: Vec<Sample> = (nodes.iter())
         .filter_map(|node| sample_of(problem, node, &best, space))
-        .collect()
+        .collect();
+    if paths {
+        let mut seen: HashSet<&[Mode]> = nodes.iter().map(|n| n.chosen.as_slice()).collect();
+        for e in outcome.evaluated.iter().filter(|e| e.feasible) {
+            let modes = &e.sequence.modes;
+            for k in 1..modes.len() {
+                if seen.insert(&modes[..k]) {
+                    samples.extend(path_sample(problem, search, &modes[..k], &best, space));
+                }
+            }
+        }
+    }
+    samples
+}
+
+/// The sample of a state on a feasible evaluated sequence that the tree did not expand;
+/// `None` if a mode is outside the action space.
+fn path_sample(
+    problem: &Problem,
+    search: &Search,
+    chosen: &[Mode],
+    best: &HashMap<&[Mode], BestThrough>,
+    space: &ActionSpace,
+) -> Option<Sample> {
+    let BestThrough { reward, next } = *best.get(chosen)?;
+    let node = NodeRecord {
+        chosen: chosen.to_vec(),
+        legal: search.legal_known(chosen),
+        child_visits: Vec::new(),
+        visits: 0.0,
+        value_sum: 0.0,
+    };
+    (reward > 0.0 && node.legal.contains(&next))
+        .then(|| sample_of(problem, &node, best, space))
+        .flatten()
 }
 
 /// Runs the training-mode search on task `index` guided by `guide` and returns its samples.
@@ -425,7 +460,7 @@ pub fn collect_task(
         evaluations: search.outcome().evaluations,
         feasible: search.feasible_found(),
         time_s,
-        samples: samples_of(&problem, &search, &space),
+        samples: samples_of(&problem, &search, &space, settings.paths),
     })
 }
 

@@ -38,6 +38,15 @@ pub struct CollectSettings {
     /// The model guiding the searches (a later self-play round); none: the untrained guide.
     #[serde(default)]
     pub model: Option<PathBuf>,
+    /// Also a sample of every state on a feasible evaluated sequence that the tree did not
+    /// expand (default false: the tree's nodes only, as the shipped model's data). A long
+    /// task's tree stays a few modes deep within the budget while its rollouts complete the
+    /// rest, so its deep states (contacts held longer than any short task holds them) are
+    /// otherwise never a sample. Each such state is positive, with the policy target the mode
+    /// the best feasible sequence through it takes next (as for a positive node whose
+    /// children were never visited) and value 0 (it was never visited).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub paths: bool,
 }
 
 impl Default for CollectSettings {
@@ -52,6 +61,7 @@ impl Default for CollectSettings {
             seed: 0,
             temperature: 0.1,
             model: None,
+            paths: false,
         }
     }
 }
@@ -149,6 +159,13 @@ pub struct TrainSettings {
     pub gate_precision: f64,
     /// Layer sizes.
     pub net: NetConfig,
+    /// With a start model, keep its classifier and gate as they are and train the
+    /// policy-value network only (default false). The classifier labels a state positive only
+    /// when an evaluation found a feasible completion through it, so on long tasks, whose
+    /// trees the budget leaves shallow, it learns "negative" for want of budget and shuts its
+    /// gate (`reports/learning.md`, *A second self-play round*).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub keep_classifier: bool,
     /// The model whose weights this training went on from (a later self-play round); none:
     /// weights drawn from the seed.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -181,6 +198,7 @@ impl Default for TrainSettings {
             weight_positives: true,
             gate_precision: 0.9,
             net: NetConfig::default(),
+            keep_classifier: false,
             start: None,
         }
     }
@@ -206,6 +224,12 @@ impl TrainSettings {
             (0.0..=1.0).contains(&self.gate_precision),
             "must be in [0, 1]",
         )?;
+        if self.keep_classifier && self.start.is_none() {
+            return Err(Invalid::new(
+                "keep_classifier",
+                "keeps a start model's classifier: give the model to start from",
+            ));
+        }
         at_least_one("net.recurrent", self.net.recurrent)?;
         non_negative("net.dropout", self.net.dropout)?;
         require(

@@ -114,20 +114,19 @@ pub fn fine_tune(
     }
     let seen = StartSplit::of(data, start).map_err(|reason| bad("info.data", reason))?;
     let split = Split::new(data, &settings, Some(seen));
-    let nets = [&start.classifier, &start.policy_value];
     let norm = start.info.normalization.clone();
-    fit_both(data, &settings, hand, split, norm, Some(nets), log)
+    fit_both(data, &settings, hand, split, norm, Some(start), log)
 }
 
 /// Fits the classifier, sets its gate and fits the policy-value network: from drawn weights,
-/// or from `start`'s networks (classifier, policy-value).
+/// or from `start`'s networks (with `keep_classifier`, its classifier and gate as they are).
 fn fit_both(
     data: &[Dataset],
     settings: &TrainSettings,
     hand: Hand,
     split: Split<'_>,
     norm: Normalization,
-    start: Option<[&Net; 2]>,
+    start: Option<&Model>,
     log: &mut dyn FnMut(&EpochLog),
 ) -> Result<Model, LearnError> {
     let ctx = Fit {
@@ -135,25 +134,35 @@ fn fit_both(
         norm: &norm,
         actions: ActionSpace::new(hand.fingers, hand.regions).len(),
     };
-    let from = |i: usize| start.map(|nets| nets[i]);
-    let classifier = ctx.run(
-        NetKind::Classifier,
-        &split.fit,
-        &split.validation,
-        from(0),
-        log,
-    )?;
-    let gate_on = if split.validation.is_empty() {
-        &split.fit
-    } else {
-        &split.validation
+    let (classifier, gate) = match start.filter(|_| settings.keep_classifier) {
+        Some(kept) => {
+            let net = kept.classifier.snapshot()?;
+            let report = kept.info.classifier.clone();
+            (Fitted { net, report }, kept.info.gate)
+        }
+        None => {
+            let from = start.map(|m| &m.classifier);
+            let fitted = ctx.run(
+                NetKind::Classifier,
+                &split.fit,
+                &split.validation,
+                from,
+                log,
+            )?;
+            let gate_on = if split.validation.is_empty() {
+                &split.fit
+            } else {
+                &split.validation
+            };
+            let gate = ctx.gate(&fitted.net, gate_on)?;
+            (fitted, gate)
+        }
     };
-    let gate = ctx.gate(&classifier.net, gate_on)?;
     let policy_value = ctx.run(
         NetKind::PolicyValue,
         &positives(&split.fit),
         &positives(&split.validation),
-        from(1),
+        start.map(|m| &m.policy_value),
         log,
     )?;
     let info = ModelInfo {

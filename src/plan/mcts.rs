@@ -514,13 +514,27 @@ impl<'a> Search<'a> {
     /// them can be feasible.
     fn legal(&mut self, chosen: &[Mode]) -> Vec<usize> {
         let mut legal = self.rules.legal(chosen);
-        if !self.settings.prune_failed_modes {
-            return legal;
-        }
-        let (verdicts, before) = (&self.memory.modes, legal.len());
-        legal.retain(|&a| !verdicts.fails(chosen.len(), &self.rules.modes[a]));
+        let before = legal.len();
+        self.drop_failed(chosen.len(), &mut legal);
         self.stats.pruned += before - legal.len();
         legal
+    }
+
+    /// The legal actions after `chosen` as the search knows them now: the rules' but those
+    /// whose mode failed a per-mode test of its ADMM runs at that planning step (with
+    /// `prune_failed_modes`). Runs no test and counts nothing.
+    pub fn legal_known(&self, chosen: &[Mode]) -> Vec<usize> {
+        let mut legal = self.rules.legal(chosen);
+        self.drop_failed(chosen.len(), &mut legal);
+        legal
+    }
+
+    /// Leaves out of `legal` the modes known to fail a per-mode test at planning step `step`.
+    fn drop_failed(&self, step: usize, legal: &mut Vec<usize>) {
+        if self.settings.prune_failed_modes {
+            let verdicts = &self.memory.modes;
+            legal.retain(|&a| !verdicts.fails(step, &self.rules.modes[a]));
+        }
     }
 
     /// Whether mode `a` may be chosen at planning step `step`: it passes the ADMM's per-mode

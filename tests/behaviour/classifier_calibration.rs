@@ -21,6 +21,7 @@ fn small_data(dir: &std::path::Path) -> std::path::PathBuf {
         seed: 9100,
         temperature: 0.1,
         model: None,
+        paths: false,
     };
     let c = CollectCommand {
         settings,

@@ -18,6 +18,7 @@ fn settings(tasks: usize) -> CollectSettings {
         seed: 7,
         temperature: 0.1,
         model: None,
+        paths: false,
     }
 }
 

@@ -29,6 +29,7 @@ mod mixed_composites;
 mod mode_tests_ahead;
 mod motion_derivatives;
 mod paired_runs;
+mod path_samples;
 mod pinch_height;
 mod plan_cli;
 mod plan_file_validation;

@@ -75,6 +75,7 @@ fn a_collection_of_mixed_composites_follows_its_curriculum_of_lengths() {
         seed: 21,
         temperature: 0.1,
         model: None,
+        paths: false,
     };
     let dir = common::temp_dir("mixed-collect");
     let out = dir.join("mixed.jsonl");

@@ -89,6 +89,7 @@ fn collect_settings() -> CollectSettings {
         seed: 11,
         temperature: 0.1,
         model: None,
+        paths: false,
     }
 }
 

@@ -1,16 +1,18 @@
 //! A later training round goes on from a model's weights: the motions that model held out stay
 //! held out (its validation loss is the new training's epoch 0, whatever the new seed and the
 //! data file's name), new files' motions are split
-//! by the new seed, the model file records where it started, and a start model of another hand
-//! or with its own data given in part is refused naming the field.
+//! by the new seed, the model file records where it started, a round may keep the start's
+//! classifier and gate and train the policy-value network alone (which then trains as it does
+//! beside the classifier), and a start model of another hand or with its own data given in part
+//! is refused naming the field.
 
 use crate::common;
 
 use dexplan::commands::learning::{CollectCommand, TrainCommand, collect, train as train_command};
-use dexplan::learn::net::NetConfig;
+use dexplan::learn::net::{NetConfig, NetKind};
 use dexplan::learn::{
-    CollectSettings, Dataset, EpochLog, LearnError, Model, Sample, TaskRecord, TrainSettings,
-    fine_tune, train,
+    CollectSettings, Dataset, EpochLog, LearnError, Model, Sample, StartModel, TaskRecord,
+    TrainSettings, fine_tune, train,
 };
 use dexplan::scenario::file_digest;
 use std::path::{Path, PathBuf};
@@ -211,4 +213,49 @@ fn the_model_file_records_the_start_file_and_its_digest() {
     assert_eq!(start.file, first.display().to_string());
     assert_eq!(start.sha256, file_digest(&first).unwrap());
     assert!(Model::load(&first).unwrap().info.training.start.is_none());
+}
+
+#[test]
+fn keep_classifier_keeps_the_starts_classifier_and_gate_and_trains_the_same_policy() {
+    let first = toy("first.jsonl", 0, 2);
+    let start = train(std::slice::from_ref(&first), &settings(0), &mut |_| {}).unwrap();
+    let data = [first, toy("second.jsonl", 1000, 2)];
+    let file = Path::new("start.json");
+    let both = fine_tune(&data, &settings(3), &start, file, &mut |_| {}).unwrap();
+    let keeping = TrainSettings {
+        keep_classifier: true,
+        start: Some(StartModel {
+            file: "start.json".into(),
+            sha256: "0".repeat(64),
+        }),
+        ..settings(3)
+    };
+    let mut logs = Vec::new();
+    let kept = fine_tune(&data, &keeping, &start, file, &mut |e| logs.push(e.net)).unwrap();
+    assert!(logs.iter().all(|&n| n == NetKind::PolicyValue), "{logs:?}");
+    let dir = common::temp_dir("keep-classifier");
+    let json = |m: &Model, name: &str| {
+        let path = dir.join(name);
+        m.save(&path).unwrap();
+        serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let (start_j, both_j, kept_j) = (json(&start, "s"), json(&both, "b"), json(&kept, "k"));
+    assert_eq!(kept_j["classifier"], start_j["classifier"]);
+    assert_ne!(
+        both_j["classifier"], start_j["classifier"],
+        "both networks trained"
+    );
+    assert_eq!(kept_j["info"]["gate"], start_j["info"]["gate"]);
+    assert_eq!(kept_j["info"]["classifier"], start_j["info"]["classifier"]);
+    // The policy-value network trains as it does beside a classifier that trains.
+    assert_eq!(kept_j["policy_value"], both_j["policy_value"]);
+    assert_eq!(kept_j["info"]["training"]["keep_classifier"], true);
+
+    // Without a start model there is no classifier to keep.
+    let fresh = TrainSettings {
+        keep_classifier: true,
+        ..settings(0)
+    };
+    let e = train(&data, &fresh, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("keep_classifier"), "{e}");
 }
