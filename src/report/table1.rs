@@ -111,7 +111,7 @@ const RESAMPLES: usize = 10_000;
 /// The learned search against the untrained one run by run: for each T, the runs of the same
 /// task and search seed with both guides, how many the learned one needed fewer, as many and
 /// more evaluations for (a run out of budget counts the budget, as in the evals column), and
-/// the mean difference with a 95 % percentile-bootstrap interval over the pairs (fixed seed).
+/// the mean difference with a 95 % percentile-bootstrap interval over the tasks (fixed seed).
 fn paired(runs: &[Table1Run]) -> String {
     let (base, new): (Vec<&Table1Run>, Vec<&Table1Run>) =
         runs.iter().partition(|r| r.model == "untrained");
@@ -123,8 +123,10 @@ fn paired(runs: &[Table1Run]) -> String {
         "\nThe learned search against the untrained one, run by run (the same task and search \
          seed with both guides; a run out of budget counts the budget): the runs where it needed \
          fewer, as many and more evaluations, and the mean difference in evaluations (learned − \
-         untrained) with its 95 % percentile-bootstrap interval over the pairs ({RESAMPLES} \
-         resamples, seed 0). An interval that holds 0 does not tell the guides apart.\n\n\
+         untrained) with its 95 % percentile-bootstrap interval over the tasks ({RESAMPLES} \
+         resamples, seed 0, each drawing tasks with replacement with all their search seeds: \
+         the runs of one task are not independent). An interval that holds 0 does not tell the \
+         guides apart.\n\n\
          {PAIRED_HEADER}{rows}"
     )
 }
@@ -135,7 +137,8 @@ const PAIRED_HEADER: &str = "| T | pairs | fewer / as many / more | mean differe
 
 /// One row per T of the runs `new` against the runs `base` of the same T, motion seed, search
 /// seed and task name (an SC and a mixed composite of one seed are not the same task): the pairs, how many `new` needed fewer, as many and more evaluations for, the
-/// mean difference (new − base) and its 95 % percentile-bootstrap interval; none without pairs.
+/// mean difference (new − base) and its 95 % percentile-bootstrap interval over the tasks;
+/// none without pairs.
 fn paired_rows(base: &[&Table1Run], new: &[&Table1Run]) -> String {
     let key = |r: &Table1Run| (r.steps, r.motion_seed, r.run.seed, r.run.task.clone());
     let mut lengths: Vec<usize> = new.iter().map(|r| r.steps).collect();
@@ -143,18 +146,26 @@ fn paired_rows(base: &[&Table1Run], new: &[&Table1Run]) -> String {
     lengths.dedup();
     let mut out = String::new();
     for t in lengths {
-        let diffs: Vec<f64> = (new.iter())
-            .filter(|r| r.steps == t)
-            .filter_map(|n| {
-                let b = base.iter().find(|b| key(b) == key(n))?;
-                Some(n.run.evaluations as f64 - b.run.evaluations as f64)
-            })
-            .collect();
+        // The differences grouped by task, in the order the tasks first appear.
+        let mut tasks: Vec<((u64, &str), Vec<f64>)> = Vec::new();
+        for n in new.iter().filter(|r| r.steps == t) {
+            let Some(b) = base.iter().find(|b| key(b) == key(n)) else {
+                continue;
+            };
+            let d = n.run.evaluations as f64 - b.run.evaluations as f64;
+            let task = (n.motion_seed, n.run.task.as_str());
+            match tasks.iter_mut().find(|(k, _)| *k == task) {
+                Some((_, ds)) => ds.push(d),
+                None => tasks.push((task, vec![d])),
+            }
+        }
+        let groups: Vec<Vec<f64>> = tasks.into_iter().map(|(_, ds)| ds).collect();
+        let diffs: Vec<f64> = groups.concat();
         if diffs.is_empty() {
             continue;
         }
         let count = |f: fn(f64) -> bool| diffs.iter().filter(|&&d| f(d)).count();
-        let [lo, hi] = bootstrap_mean_interval(&diffs, RESAMPLES, 0);
+        let [lo, hi] = bootstrap_mean_interval(&groups, RESAMPLES, 0);
         let _ = writeln!(
             out,
             "| {t} | {} | {} / {} / {} | {:+.2} | [{lo:+.2}, {hi:+.2}] |",
@@ -187,8 +198,9 @@ pub fn runs_compared(
          seed and search seed (a run out of budget counts the budget; both files must come from \
          the same table settings): the runs where the learned search of the first file needed \
          fewer, as many and more evaluations than the guide of the second, and the mean \
-         difference (first − second) with its 95 % percentile-bootstrap interval over the pairs \
-         ({RESAMPLES} resamples, seed 0).\n",
+         difference (first − second) with its 95 % percentile-bootstrap interval over the tasks \
+         ({RESAMPLES} resamples, seed 0, each drawing tasks with replacement with all their \
+         search seeds).\n",
         new_file.display(),
         base_file.display()
     );
@@ -208,17 +220,23 @@ fn mean(x: &[f64]) -> f64 {
     x.iter().sum::<f64>() / x.len() as f64
 }
 
-/// The 2.5 % and 97.5 % quantiles of the mean of `x` over `resamples` resamples with
-/// replacement drawn from `seed`.
-fn bootstrap_mean_interval(x: &[f64], resamples: usize, seed: u64) -> [f64; 2] {
+/// The 2.5 % and 97.5 % quantiles of the mean over `resamples` resamples drawn from `seed`,
+/// each drawing as many groups as there are with replacement and taking every value of each
+/// (a cluster bootstrap: a task's runs with several search seeds are not independent draws of
+/// the tasks, so resampling the runs alone makes the interval too narrow). With one value per
+/// group it is the bootstrap of the values.
+fn bootstrap_mean_interval(groups: &[Vec<f64>], resamples: usize, seed: u64) -> [f64; 2] {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut means: Vec<f64> = (0..resamples)
         .map(|_| {
-            (0..x.len())
-                .map(|_| x[rng.gen_range(0..x.len())])
-                .sum::<f64>()
-                / x.len() as f64
+            let (mut sum, mut n) = (0.0, 0);
+            for _ in 0..groups.len() {
+                let g = &groups[rng.gen_range(0..groups.len())];
+                sum += g.iter().sum::<f64>();
+                n += g.len();
+            }
+            sum / n as f64
         })
         .collect();
     means.sort_by(f64::total_cmp);
@@ -410,10 +428,19 @@ mod tests {
         assert_eq!(cells[3], "1 / 1 / 2");
         // The mean difference is the difference of the two guides' averages, 9/4 − 7/4.
         assert_eq!(cells[4], "+0.50");
-        let [lo, hi] = bootstrap_mean_interval(&[-1.0, 0.0, 2.0, 1.0], RESAMPLES, 0);
+        let one_each: Vec<Vec<f64>> = [-1.0, 0.0, 2.0, 1.0].iter().map(|&d| vec![d]).collect();
+        let [lo, hi] = bootstrap_mean_interval(&one_each, RESAMPLES, 0);
         assert!(lo < 0.5 && 0.5 < hi && lo >= -1.0 && hi <= 2.0, "{lo} {hi}");
         // Every pair alike: the interval is that one value.
-        assert_eq!(bootstrap_mean_interval(&[2.0; 5], 100, 1), [2.0, 2.0]);
+        assert_eq!(
+            bootstrap_mean_interval(&vec![vec![2.0]; 5], 100, 1),
+            [2.0, 2.0]
+        );
+        // Two tasks of ten runs each, +5 and −5 at every run: a resample draws both, one
+        // twice or the other twice (means 0, +5, −5 with probabilities 1/2, 1/4, 1/4), so the
+        // interval is [−5, +5], where resampling the twenty runs alone would give about ±2.2.
+        let two = [vec![5.0; 10], vec![-5.0; 10]];
+        assert_eq!(bootstrap_mean_interval(&two, RESAMPLES, 0), [-5.0, 5.0]);
     }
 
     #[test]
