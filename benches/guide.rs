@@ -14,7 +14,7 @@ use nalgebra::Isometry3;
 use std::path::Path;
 
 fn bench(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/sc96.json");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/sc_long.json");
     let model = Model::load(&path).expect("the shipped model loads");
     let learned = Learned::new(model.clone(), "trained").expect("the model compiles");
     let space = ActionSpace::new(2, 5);

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Measures the shipped model's value classifier on tasks it was not trained on: self-play data
+# Measures the value classifier of round 1's model (assets/models/sc96.json; the shipped sc_long.json
+# keeps it) on tasks it was not trained on: self-play data
 # (the training-mode search, budget 200, as in scripts/train-model.sh) on 14 random SC composites
 # of 2 … 8 segments and on 16 random mixed composites (S, SC, R, L, P) of 1 … 8 segments, motion
 # seeds from 7000 (training used 0 …), then `dexplan calibrate` on both files, writing

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The goal-only tasks of scenarios/goals/ (dexplan searches the object motion as well as the
 # contacts) run as suites on Rapier and MuJoCo, with the untrained search and with the shipped
-# learned guide (assets/models/sc96.json). Each run's summary (search, evaluations, plan and
+# learned guide (assets/models/sc_long.json). Each run's summary (search, evaluations, plan and
 # simulated errors, the motion found, the motion search's time) goes to reports/goals/<run>/,
 # all four into reports/goals.md.
 # Run: bash scripts/goals-report.sh   (about 4 minutes after the build on a 2-core machine)
@@ -16,7 +16,7 @@ for backend in rapier mujoco; do
   for guide in untrained guided; do
     run="${backend}_${guide}"
     model=()
-    if [ "$guide" = guided ]; then model=(--model assets/models/sc96.json); fi
+    if [ "$guide" = guided ]; then model=(--model assets/models/sc_long.json); fi
     cargo run --quiet --features mujoco -- suite scenarios/goals/suite.toml --backend "$backend" \
       --out "reports/goals/$run" --fresh "${model[@]}" > /dev/null
     runs+=("$run")

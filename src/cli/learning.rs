@@ -183,7 +183,7 @@ impl TrainArgs {
 #[derive(clap::Args)]
 pub struct CalibrateArgs {
     /// Model file.
-    #[arg(long, default_value = "assets/models/sc96.json")]
+    #[arg(long, default_value = "assets/models/sc_long.json")]
     model: PathBuf,
     /// Dataset files from `collect` on tasks the model was not trained on (repeat or
     /// comma-separate for several).

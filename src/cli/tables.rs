@@ -41,7 +41,7 @@ impl Table3Args {
 #[derive(clap::Args)]
 pub struct Table1Args {
     /// Model file of the learned search.
-    #[arg(long, default_value = "assets/models/sc96.json")]
+    #[arg(long, default_value = "assets/models/sc_long.json")]
     model: PathBuf,
     /// Segments per task, comma-separated (T = 48 per segment).
     #[arg(long, default_value = "1,2,3,4,6,8", value_delimiter = ',')]

@@ -44,6 +44,7 @@ mod rollout_novelty;
 mod same_seed_same_output;
 mod scenario_errors;
 mod sequences_left;
+mod shipped_models;
 mod sim_backends;
 mod sim_cli;
 mod staged_search;
