@@ -4,6 +4,7 @@ use super::progress_bar;
 use dexplan::commands::learning::{
     CalibrateCommand, CollectCommand, TrainCommand, calibrate, collect, train,
 };
+use dexplan::learn::completion::CompletionSettings;
 use dexplan::learn::features::GoalEncoding;
 use dexplan::learn::{self, CollectSettings, NetConfig, TrainSettings};
 use dexplan::motion::Primitive;
@@ -192,6 +193,22 @@ pub struct CalibrateArgs {
     /// Write the Markdown report here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also label states by searches of their completions with this many evaluations each,
+    /// and score the classifier against those labels, as it is and recalibrated.
+    #[arg(long)]
+    complete_budget: Option<usize>,
+    /// States drawn from each task for `--complete-budget`.
+    #[arg(long, default_value_t = 10)]
+    states_per_task: usize,
+    /// Seed of the draw and of the completion searches.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Completion searches run at once.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// With `--complete-budget`, also write every labelled state here, one JSON line each.
+    #[arg(long, requires = "complete_budget")]
+    labels_out: Option<PathBuf>,
 }
 
 impl CalibrateArgs {
@@ -205,10 +222,27 @@ impl CalibrateArgs {
         if let Some(out) = &self.out {
             command += &format!(" --out {}", out.display());
         }
+        let completion = self.complete_budget.map(|budget| CompletionSettings {
+            states_per_task: self.states_per_task,
+            budget,
+            seed: self.seed,
+            workers: self.workers,
+        });
+        if let Some(k) = &completion {
+            command += &format!(
+                " --complete-budget {} --states-per-task {} --seed {} --workers {}",
+                k.budget, k.states_per_task, k.seed, k.workers
+            );
+        }
+        if let Some(path) = &self.labels_out {
+            command += &format!(" --labels-out {}", path.display());
+        }
         let measured = calibrate(&CalibrateCommand {
             model: self.model,
             data: self.data,
+            completion,
             out: self.out.clone(),
+            labels_out: self.labels_out,
             command,
         })?;
         print!("{measured}");

@@ -2,7 +2,8 @@
 //! on it, and how well the classifier's probabilities match held-out searches.
 
 use super::CommandError;
-use crate::learn::calibration::{Calibration, calibrate as measure};
+use crate::learn::calibration::{Calibrated, calibrate as measure, calibrate_completions};
+use crate::learn::completion::{CompletionSettings, label_states};
 use crate::learn::{
     self, CollectSettings, Dataset, EpochLog, LearnError, Learned, Model, StartModel, TaskRecord,
     TrainSettings,
@@ -216,21 +217,67 @@ pub struct CalibrateCommand {
     pub model: PathBuf,
     /// The dataset files (tasks the model was not trained on).
     pub data: Vec<PathBuf>,
+    /// Also label drawn states by searches of their completions and score the classifier
+    /// against those labels, as it is and recalibrated (none: the datasets' labels only).
+    pub completion: Option<CompletionSettings>,
     /// Where the Markdown report goes (none: only the returned measurements).
     pub out: Option<PathBuf>,
+    /// Where the completion labels go, one JSON line per state (none: not written).
+    pub labels_out: Option<PathBuf>,
     /// The command line, for the report.
     pub command: String,
 }
 
-/// Measures the model's classifier on every sample of the datasets and writes the report.
-pub fn calibrate(c: &CalibrateCommand) -> Result<Calibration, CommandError> {
+/// Ridge of the recalibration fits: weak beside a few hundred states' log loss.
+pub const RECALIBRATION_RIDGE: f64 = 1.0;
+
+/// Measures the model's classifier on every sample of the datasets (and, when asked, against
+/// completion labels, each printed to stderr as it comes in) and writes the report.
+pub fn calibrate(c: &CalibrateCommand) -> Result<Calibrated, CommandError> {
     let model = Learned::new(Model::load(&c.model)?, "trained")?;
     let datasets = c
         .data
         .iter()
         .map(|p| Dataset::load(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let measured = measure(&model, &datasets)?;
+    let tree = measure(&model, &datasets)?;
+    let completion = match &c.completion {
+        None => None,
+        Some(settings) => {
+            let total: usize = (datasets.iter().flat_map(|d| &d.tasks))
+                .map(|t| t.samples.len().min(settings.states_per_task))
+                .sum();
+            let mut n = 0;
+            let labelled = label_states(&model, &datasets, settings, &mut |l| {
+                n += 1;
+                eprintln!(
+                    "state {n}/{total}: T = {} motion {} after {} of {} modes: {:?} ({} evaluations)",
+                    l.steps,
+                    l.motion,
+                    l.modes.len(),
+                    l.planning_steps,
+                    l.label,
+                    l.evaluations
+                );
+            })?;
+            let files: Vec<String> = c.data.iter().map(|p| p.display().to_string()).collect();
+            let gate = model.model().info.gate;
+            Some(calibrate_completions(
+                settings,
+                &labelled,
+                &files,
+                gate,
+                RECALIBRATION_RIDGE,
+            ))
+        }
+    };
+    if let (Some(path), Some(completion)) = (&c.labels_out, &completion) {
+        let lines: Vec<String> = (completion.labelled.iter())
+            .map(|l| serde_json::to_string(l).expect("a label serialises"))
+            .collect();
+        super::write_file(path, &(lines.join("\n") + "\n"))?;
+    }
+    let measured = Calibrated { tree, completion };
     if let Some(out) = &c.out {
         let text = crate::report::calibration::markdown(
             &measured,
@@ -242,8 +289,12 @@ pub fn calibrate(c: &CalibrateCommand) -> Result<Calibration, CommandError> {
     Ok(measured)
 }
 
-impl fmt::Display for Calibration {
+impl fmt::Display for Calibrated {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&crate::report::calibration::table(self))
+        f.write_str(&crate::report::calibration::table(&self.tree))?;
+        match &self.completion {
+            Some(c) => f.write_str(&crate::report::calibration::completion_table(c)),
+            None => Ok(()),
+        }
     }
 }

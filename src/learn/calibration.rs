@@ -7,10 +7,16 @@
 //! probability), the expected calibration error over ten equal-width bins of probability
 //! (Σ_b n_b/n · |mean probability_b − positive share_b|), the log loss, and the balanced
 //! accuracy of the model's gate (probability above it: the guide trusts the state).
+//!
+//! The same scores against completion labels ([`super::completion`]), which mean the same at
+//! every length, and after a recalibration ([`Recalibration`]) fitted out of fold.
 
+use super::completion::{CompletionSettings, Label, Labelled};
 use super::data::Dataset;
 use super::error::{DataFault, LearnError};
+use super::infer::sigmoid;
 use super::model::Learned;
+use super::recalibration::{Recalibration, features};
 
 /// Bins of probability of the reliability table and of the calibration error.
 pub const BINS: usize = 10;
@@ -128,6 +134,142 @@ pub fn calibrate(model: &Learned, datasets: &[Dataset]) -> Result<Calibration, L
     })
 }
 
+/// What `calibrate` measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibrated {
+    /// Against the datasets' own labels.
+    pub tree: Calibration,
+    /// Against completion labels, when asked for.
+    pub completion: Option<CompletionCalibration>,
+}
+
+/// The classifier against completion labels ([`super::completion`]), as it is and recalibrated
+/// ([`Recalibration`]) out of fold: the tasks are split in two folds (alternately, in dataset
+/// and motion order), and each fold's states get the map fitted on the other fold's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompletionCalibration {
+    /// How the states were drawn and searched.
+    pub settings: CompletionSettings,
+    /// Every labelled state, in draw order.
+    pub labelled: Vec<Labelled>,
+    /// One group per data file and task length, then every state (data "all", steps 0).
+    pub groups: Vec<CompletionGroup>,
+    /// The map fitted on every state with a known label (what a model would keep).
+    pub map: Option<Recalibration>,
+    /// The ridge of the fits.
+    pub ridge: f64,
+}
+
+/// The labelled states of one data file's tasks of one length.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompletionGroup {
+    /// The data file, as given ("all" for every state).
+    pub data: String,
+    /// Steps T of its tasks (0 for every state).
+    pub steps: usize,
+    /// Tasks.
+    pub tasks: usize,
+    /// States labelled feasible, infeasible and unknown.
+    pub labels: [usize; 3],
+    /// Evaluations the completion searches spent.
+    pub evaluations: usize,
+    /// Share of the states with a known label that the dataset's own label calls positive.
+    pub tree_positive_share: f64,
+    /// The classifier's scores on the states with a known label.
+    pub raw: Scores,
+    /// The out-of-fold recalibrated scores on them (none when a fold had nothing to fit).
+    pub recalibrated: Option<Scores>,
+}
+
+/// Scores `labelled` (drawn and searched with `settings` from datasets named `files`) against their completion labels, before and
+/// after an out-of-fold recalibration with `ridge`; the gate is `gate` for both.
+pub fn calibrate_completions(
+    settings: &CompletionSettings,
+    labelled: &[Labelled],
+    files: &[String],
+    gate: f64,
+    ridge: f64,
+) -> CompletionCalibration {
+    let row = |l: &Labelled| {
+        let x = features(l.logit, l.progress(), l.steps);
+        (x, l.label == Label::Feasible)
+    };
+    let known: Vec<&Labelled> = labelled
+        .iter()
+        .filter(|l| l.label != Label::Unknown)
+        .collect();
+    let mut tasks: Vec<(usize, u64)> = labelled.iter().map(|l| (l.dataset, l.motion)).collect();
+    tasks.sort_unstable();
+    tasks.dedup();
+    let fold = |l: &Labelled| tasks.binary_search(&(l.dataset, l.motion)).unwrap_or(0) % 2;
+    let maps: Vec<Option<Recalibration>> = (0..2)
+        .map(|f| {
+            let rows: Vec<_> = known
+                .iter()
+                .filter(|l| fold(l) != f)
+                .map(|l| row(l))
+                .collect();
+            Recalibration::fit(&rows, ridge)
+        })
+        .collect();
+    let group = |data: String, steps: usize, members: Vec<&Labelled>| {
+        let count = |label| members.iter().filter(|l| l.label == label).count();
+        let known: Vec<&&Labelled> = members
+            .iter()
+            .filter(|l| l.label != Label::Unknown)
+            .collect();
+        let mut motions: Vec<_> = members.iter().map(|l| (l.dataset, l.motion)).collect();
+        motions.sort_unstable();
+        motions.dedup();
+        let raw: Vec<(f64, bool)> = (known.iter())
+            .map(|l| (sigmoid(l.logit), l.label == Label::Feasible))
+            .collect();
+        let recalibrated: Option<Vec<(f64, bool)>> = (known.iter())
+            .map(|l| {
+                let (x, y) = row(l);
+                maps[fold(l)].map(|m| (m.probability(&x), y))
+            })
+            .collect();
+        let tree = known.iter().filter(|l| l.tree_positive).count();
+        CompletionGroup {
+            data,
+            steps,
+            tasks: motions.len(),
+            labels: [
+                count(Label::Feasible),
+                count(Label::Infeasible),
+                count(Label::Unknown),
+            ],
+            evaluations: members.iter().map(|l| l.evaluations).sum(),
+            tree_positive_share: tree as f64 / known.len().max(1) as f64,
+            raw: scores(&raw, gate),
+            recalibrated: recalibrated.map(|pairs| scores(&pairs, gate)),
+        }
+    };
+    let mut keys: Vec<(usize, usize)> = labelled.iter().map(|l| (l.dataset, l.steps)).collect();
+    keys.sort_unstable();
+    keys.dedup();
+    let mut groups: Vec<CompletionGroup> = keys
+        .into_iter()
+        .map(|(d, steps)| {
+            let members = (labelled.iter())
+                .filter(|l| l.dataset == d && l.steps == steps)
+                .collect();
+            let name = files.get(d).cloned().unwrap_or_else(|| d.to_string());
+            group(name, steps, members)
+        })
+        .collect();
+    groups.push(group("all".into(), 0, labelled.iter().collect()));
+    let every: Vec<_> = known.iter().map(|l| row(l)).collect();
+    CompletionCalibration {
+        settings: *settings,
+        labelled: labelled.to_vec(),
+        groups,
+        map: Recalibration::fit(&every, ridge),
+        ridge,
+    }
+}
+
 /// The scores of (probability, positive) pairs.
 pub fn scores(pairs: &[(f64, bool)], gate: f64) -> Scores {
     let n = pairs.len().max(1) as f64;
@@ -205,6 +347,82 @@ mod tests {
         assert!((s.log_loss - expected).abs() < 1e-12);
         // One of two positives above the gate, one of two negatives at or below: 0.5.
         assert!((s.gate_balanced_accuracy - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_overconfident_classifier_is_recalibrated_out_of_fold() {
+        // 40 tasks of T = 96 (dataset 0) and 384 (dataset 1), 20 states each; the classifier
+        // says logit 2 (p = 0.881) everywhere; on the short tasks 9 of 10 states are feasible,
+        // on the long ones 3 of 10; the last state of each task is unknown.
+        let mut labelled = Vec::new();
+        for task in 0..40u64 {
+            let (dataset, steps, feasible) = if task % 2 == 0 {
+                (0, 96, 9)
+            } else {
+                (1, 384, 3)
+            };
+            for i in 0..20 {
+                let label = match i {
+                    19 => Label::Unknown,
+                    _ if i % 10 < feasible => Label::Feasible,
+                    _ => Label::Infeasible,
+                };
+                labelled.push(Labelled {
+                    dataset,
+                    motion: task,
+                    steps,
+                    modes: vec![0; i % 4],
+                    planning_steps: steps / 8,
+                    logit: 2.0,
+                    tree_positive: false,
+                    label,
+                    evaluations: 1,
+                    completion: None,
+                });
+            }
+        }
+        let settings = CompletionSettings {
+            states_per_task: 20,
+            budget: 1,
+            seed: 0,
+            workers: 1,
+        };
+        let files = ["short".to_string(), "long".to_string()];
+        let c = calibrate_completions(&settings, &labelled, &files, 0.5, 1.0);
+        let names: Vec<_> = c
+            .groups
+            .iter()
+            .map(|g| (g.data.as_str(), g.steps))
+            .collect();
+        assert_eq!(names, [("short", 96), ("long", 384), ("all", 0)]);
+        let p = sigmoid(2.0);
+        for (g, share) in c.groups.iter().zip([0.9, 0.3]) {
+            assert_eq!(g.tasks, 20);
+            // Per task 19 known states: 18 feasible (short) or 6 (long), near 0.9 and 0.3.
+            assert_eq!(g.labels[2], 20);
+            assert_eq!(g.raw.samples, 20 * 19);
+            let positives = g.labels[0] as f64 / g.raw.samples as f64;
+            assert!((positives - share).abs() < 0.06, "{positives}");
+            // One probability: ECE is |p − share|.
+            assert!((g.raw.ece - (p - positives).abs()).abs() < 1e-12);
+            // The map fitted on the other fold (the other half of the same lengths) knows the
+            // length: close to the share.
+            let r = g.recalibrated.unwrap();
+            assert!((r.mean_probability - positives).abs() < 0.03, "{r:?}");
+            assert!(r.ece < 0.05 && r.ece < g.raw.ece / 5.0, "{r:?}");
+        }
+        assert_eq!(
+            c.groups[2].labels,
+            [
+                c.groups[0].labels[0] + c.groups[1].labels[0],
+                c.groups[0].labels[1] + c.groups[1].labels[1],
+                40
+            ]
+        );
+        let map = c.map.unwrap();
+        let long = map.probability(&features(2.0, 0.0, 384));
+        let short = map.probability(&features(2.0, 0.0, 96));
+        assert!(long < 0.4 && short > 0.8, "{long} {short}");
     }
 
     #[test]

@@ -7,12 +7,14 @@
 //! (which reads data and writes models).
 
 pub mod calibration;
+pub mod completion;
 pub mod data;
 pub mod error;
 pub mod features;
 pub mod infer;
 pub mod model;
 pub mod net;
+pub mod recalibration;
 pub mod records;
 pub mod tasks;
 pub mod train;

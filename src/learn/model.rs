@@ -353,16 +353,24 @@ impl Learned {
     /// The classifier's probability that a state (the modes chosen so far, the raw goal
     /// features, the legal actions) has a feasible completion, read as the guide reads it.
     pub fn feasibility(&self, modes: &[u8], goal: &[f64; GOAL_FEATURES], legal: &[u8]) -> f64 {
+        sigmoid(self.feasibility_logit(modes, goal, legal))
+    }
+
+    /// The classifier's logit of a state, as [`Self::feasibility`] reads it.
+    pub fn feasibility_logit(
+        &self,
+        modes: &[u8],
+        goal: &[f64; GOAL_FEATURES],
+        legal: &[u8],
+    ) -> f64 {
         let state = StateView {
             modes: recent(modes, self.model.info.training.history),
             goal,
             legal,
         };
-        let logit = self
-            .classifier
+        self.classifier
             .forward(&state, &self.model.info.normalization)
-            .head[0];
-        sigmoid(logit)
+            .head[0]
     }
 
     /// As [`Model::predict`], through the plain-loop networks; the prior is the softmax over the
