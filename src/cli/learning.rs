@@ -2,7 +2,8 @@
 
 use super::progress_bar;
 use dexplan::commands::learning::{
-    CalibrateCommand, CollectCommand, TrainCommand, calibrate, collect, train,
+    CalibrateCommand, CollectCommand, TrainClassifierCommand, TrainCommand, calibrate, collect,
+    train, train_classifier,
 };
 use dexplan::learn::completion::CompletionSettings;
 use dexplan::learn::features::GoalEncoding;
@@ -176,6 +177,72 @@ impl TrainArgs {
             }
         })?;
         print!("{report}");
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// `dexplan train-classifier`.
+#[derive(clap::Args)]
+pub struct TrainClassifierArgs {
+    /// The model whose classifier is trained on; its policy-value network is kept.
+    #[arg(long, default_value = "assets/models/sc_long.json")]
+    start: PathBuf,
+    /// Labels files from `calibrate --labels-out` on tasks for training (repeat or
+    /// comma-separate for several).
+    #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
+    labels: Vec<PathBuf>,
+    /// Where the model goes.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of the split, the shuffling and dropout.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Most epochs.
+    #[arg(long, default_value_t = TrainSettings::default().epochs)]
+    epochs: usize,
+    /// Stop after this many epochs without a better validation loss.
+    #[arg(long, default_value_t = TrainSettings::default().patience)]
+    patience: usize,
+    /// Adam step size.
+    #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
+    learning_rate: f64,
+    /// Share of the motions held out for validation and the gate.
+    #[arg(long, default_value_t = TrainSettings::default().validation)]
+    validation: f64,
+    /// Precision the gate must reach on the held-out states.
+    #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
+    gate_precision: f64,
+}
+
+impl TrainClassifierArgs {
+    pub fn run(self) -> anyhow::Result<ExitCode> {
+        let command = TrainClassifierCommand {
+            start: self.start,
+            labels: self.labels,
+            out: self.out,
+            settings: TrainSettings {
+                seed: self.seed,
+                epochs: self.epochs,
+                patience: self.patience,
+                learning_rate: self.learning_rate,
+                validation: self.validation,
+                gate_precision: self.gate_precision,
+                ..TrainSettings::default()
+            },
+        };
+        let report = train_classifier(&command, &mut |e| println!("{e}"))?;
+        let i = &report.model.info;
+        println!(
+            "classifier: best epoch {} of {}, validation balanced accuracy {:.3} (positives weighted {:.2}), gate {:.3}; trained on {} labelled states in {:.1} s; model written to {}",
+            i.classifier.best_epoch,
+            i.classifier.epochs,
+            i.classifier.validation_accuracy,
+            i.classifier.positive_weight,
+            i.gate,
+            i.classifier.samples,
+            report.wall_s,
+            report.out.display()
+        );
         Ok(ExitCode::SUCCESS)
     }
 }

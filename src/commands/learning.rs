@@ -3,7 +3,7 @@
 
 use super::CommandError;
 use crate::learn::calibration::{Calibrated, calibrate as measure, calibrate_completions};
-use crate::learn::completion::{CompletionSettings, label_states};
+use crate::learn::completion::{CompletionSettings, label_states, read_labels};
 use crate::learn::{
     self, CollectSettings, Dataset, EpochLog, LearnError, Learned, Model, StartModel, TaskRecord,
     TrainSettings,
@@ -151,6 +151,41 @@ pub fn train(
             learn::fine_tune(&datasets, &settings, &start, file, each)?
         }
     };
+    model.save(&c.out)?;
+    Ok(TrainReport {
+        model,
+        wall_s: started.elapsed().as_secs_f64(),
+        out: c.out.clone(),
+    })
+}
+
+/// What `train-classifier` does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainClassifierCommand {
+    /// The model whose classifier is trained on (its policy-value network is kept).
+    pub start: PathBuf,
+    /// The labels files (`calibrate --labels-out`).
+    pub labels: Vec<PathBuf>,
+    /// The model file to write.
+    pub out: PathBuf,
+    /// Seed, epochs, patience, step size, validation share, gate precision.
+    pub settings: TrainSettings,
+}
+
+/// Trains the start model's classifier on from its weights on completion labels, sets its gate
+/// again and writes the model; `each` sees every epoch.
+pub fn train_classifier(
+    c: &TrainClassifierCommand,
+    each: &mut dyn FnMut(&EpochLog),
+) -> Result<TrainReport, CommandError> {
+    let started = Instant::now();
+    let start = Model::load(&c.start)?;
+    let mut labels = Vec::new();
+    for file in &c.labels {
+        labels.extend(read_labels(file)?);
+    }
+    let files: Vec<String> = c.labels.iter().map(|p| p.display().to_string()).collect();
+    let model = learn::train::retrain_classifier(&start, &labels, &files, &c.settings, each)?;
     model.save(&c.out)?;
     Ok(TrainReport {
         model,

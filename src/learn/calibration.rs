@@ -372,6 +372,8 @@ mod tests {
                     motion: task,
                     steps,
                     modes: vec![0; i % 4],
+                    goal: [0.0; 12],
+                    legal: vec![0],
                     planning_steps: steps / 8,
                     logit: 2.0,
                     tree_positive: false,

@@ -11,8 +11,8 @@
 //! that failed a per-mode test (negative: the search's own proof), or out of budget (unknown).
 
 use super::data::{Dataset, Sample};
-use super::error::LearnError;
-use super::features::ActionSpace;
+use super::error::{DataFault, LearnError};
+use super::features::{ActionSpace, GOAL_FEATURES};
 use super::model::Learned;
 use super::tasks::composite_task;
 use crate::plan::mcts::{Search, SearchStatus};
@@ -22,7 +22,8 @@ use crate::settings::{Invalid, at_least_one};
 use rand::SeedableRng;
 use rand::seq::index::sample as draw;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// How many states are labelled and how hard each is searched.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,7 +48,7 @@ impl CompletionSettings {
 }
 
 /// What a completion search found of a state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Label {
     /// A feasible completion exists (found by the training-mode search or by this one).
@@ -58,8 +59,9 @@ pub enum Label {
     Unknown,
 }
 
-/// One labelled state (a line of `calibrate --labels-out`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One labelled state (a line of `calibrate --labels-out`, read by `train-classifier`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Labelled {
     /// Index of its dataset among those given.
     pub dataset: usize,
@@ -69,6 +71,10 @@ pub struct Labelled {
     pub steps: usize,
     /// The modes chosen before it, as action indices.
     pub modes: Vec<u8>,
+    /// Its raw goal features (as a dataset sample's).
+    pub goal: [f64; GOAL_FEATURES],
+    /// The legal actions there, ascending.
+    pub legal: Vec<u8>,
     /// Planning steps of its task (modes of a complete sequence).
     pub planning_steps: usize,
     /// The classifier's logit of the state.
@@ -81,7 +87,7 @@ pub struct Labelled {
     pub evaluations: usize,
     /// The feasible sequence its completion search found (the state's modes first), as
     /// action indices; none when it found none or the dataset's label was positive.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub completion: Option<Vec<u8>>,
 }
 
@@ -90,6 +96,40 @@ impl Labelled {
     pub fn progress(&self) -> f64 {
         self.modes.len() as f64 / self.planning_steps.max(1) as f64
     }
+
+    /// The state as a classifier training sample (positive when feasible; no policy target),
+    /// none when its label is unknown.
+    pub fn sample(&self) -> Option<Sample> {
+        let reward = match self.label {
+            Label::Feasible => 1.0,
+            Label::Infeasible => 0.0,
+            Label::Unknown => return None,
+        };
+        Some(Sample {
+            modes: self.modes.clone(),
+            goal: self.goal,
+            legal: self.legal.clone(),
+            policy: Vec::new(),
+            value: 0.0,
+            reward,
+        })
+    }
+}
+
+/// Reads a labels file (`calibrate --labels-out`), one state a line; a line that is not one
+/// is an error naming the file and the line.
+pub fn read_labels(path: &Path) -> Result<Vec<Labelled>, LearnError> {
+    let text = std::fs::read_to_string(path).map_err(|e| LearnError::io(path, e))?;
+    (text.lines().enumerate())
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(i, line)| {
+            serde_json::from_str(line).map_err(|e| LearnError::Data {
+                file: path.to_path_buf(),
+                line: i + 1,
+                reason: DataFault::Json(e),
+            })
+        })
+        .collect()
 }
 
 /// One state to label: its dataset, task and sample.
@@ -185,6 +225,8 @@ fn label_one(
         motion,
         steps: record.steps,
         modes: sample.modes.clone(),
+        goal: sample.goal,
+        legal: sample.legal.clone(),
         planning_steps,
         logit: model.feasibility_logit(&sample.modes, &sample.goal, &sample.legal),
         tree_positive: sample.positive(),

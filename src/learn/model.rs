@@ -9,7 +9,7 @@ use super::error::{LearnError, ModelFault};
 use super::features::{ActionSpace, GOAL_FEATURES, goal_features, recent};
 use super::infer::{Compiled, sigmoid};
 use super::net::{Batch, Net, NetKind, Normalization, StateView, StoredTensor};
-use super::records::{DataSummary, FitReport, TrainSettings};
+use super::records::{ClassifierLabels, DataSummary, FitReport, TrainSettings};
 use crate::plan::Problem;
 use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, Uniform};
 use serde::{Deserialize, Serialize};
@@ -43,6 +43,10 @@ pub struct ModelInfo {
     pub policy_value: FitReport,
     /// Goal feature statistics of the training data.
     pub normalization: Normalization,
+    /// Where the classifier and gate come from when they were trained again on completion
+    /// labels (absent: trained with the policy-value network on `data`, or kept from `start`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub classifier_labels: Option<ClassifierLabels>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

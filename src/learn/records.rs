@@ -259,6 +259,24 @@ pub struct DataSummary {
     pub validation_tasks: usize,
 }
 
+/// A classifier trained again on completion labels (`dexplan train-classifier`): the labels and
+/// how it was trained.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClassifierLabels {
+    /// The labels files, as given.
+    pub files: Vec<String>,
+    /// States with a known label in them (unknown ones are not used).
+    pub states: usize,
+    /// Of those, feasible.
+    pub feasible: usize,
+    /// Motions held out for validation (and the gate).
+    pub validation_tasks: usize,
+    /// The settings of that training (seed, epochs, step size, patience, validation share,
+    /// gate precision; the layers and goal reading are the start model's).
+    pub training: TrainSettings,
+}
+
 /// How fitting one network went.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

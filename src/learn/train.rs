@@ -5,13 +5,14 @@
 //! policy-value network on the positive samples only; Adam, mini-batches, a validation split by
 //! task, early stopping on the validation loss.
 
+use super::completion::Labelled;
 use super::data::{Dataset, Sample, TaskRecord};
 use super::error::{DataFault, LearnError, ModelFault};
 use super::features::{ActionSpace, recent};
 use super::infer::sigmoid;
 use super::model::{Model, ModelInfo};
 use super::net::{Batch, Net, NetKind, Normalization, StateView};
-use super::records::{DataSummary, FitReport, TrainSettings};
+use super::records::{ClassifierLabels, DataSummary, FitReport, TrainSettings};
 use candle_core::{D, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::SeedableRng;
@@ -19,6 +20,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::HashSet;
+use std::path::PathBuf;
 
 /// One epoch of one network, as printed by `dexplan train`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -67,16 +69,7 @@ pub fn fine_tune(
     start_file: &std::path::Path,
     log: &mut dyn FnMut(&EpochLog),
 ) -> Result<Model, LearnError> {
-    let from = &start.info.training;
-    let settings = TrainSettings {
-        goal_encoding: from.goal_encoding,
-        history: from.history,
-        net: super::net::NetConfig {
-            dropout: settings.net.dropout,
-            ..from.net.clone()
-        },
-        ..settings.clone()
-    };
+    let settings = with_start_layers(settings, start);
     settings.validate()?;
     let hand = Hand::common(data)?;
     let bad = |field, reason| LearnError::Model {
@@ -116,6 +109,112 @@ pub fn fine_tune(
     let split = Split::new(data, &settings, Some(seen));
     let norm = start.info.normalization.clone();
     fit_both(data, &settings, hand, split, norm, Some(start), log)
+}
+
+/// `settings` with the layer sizes, goal encoding and history window of `start` (the dropout
+/// stays the settings').
+fn with_start_layers(settings: &TrainSettings, start: &Model) -> TrainSettings {
+    let from = &start.info.training;
+    TrainSettings {
+        goal_encoding: from.goal_encoding,
+        history: from.history,
+        net: super::net::NetConfig {
+            dropout: settings.net.dropout,
+            ..from.net.clone()
+        },
+        ..settings.clone()
+    }
+}
+
+/// The model `start` with its classifier trained on from its weights on completion-labelled
+/// states (`labels`, read from `files`; the unknown ones left out) and its gate set again on
+/// the held-out motions' states, the policy-value network and everything else kept. The start's
+/// layers, goal reading and normalisation are kept; `settings` gives the seed, epochs, step
+/// size, patience, validation share, class weighting and gate precision.
+pub fn retrain_classifier(
+    start: &Model,
+    labels: &[Labelled],
+    files: &[String],
+    settings: &TrainSettings,
+    log: &mut dyn FnMut(&EpochLog),
+) -> Result<Model, LearnError> {
+    let settings = TrainSettings {
+        start: None,
+        keep_classifier: false,
+        ..with_start_layers(settings, start)
+    };
+    settings.validate()?;
+    let known: Vec<(u64, Sample)> = (labels.iter())
+        .filter_map(|l| l.sample().map(|s| (l.motion, s)))
+        .collect();
+    if known.is_empty() {
+        return Err(LearnError::NoTasks(
+            files.iter().map(PathBuf::from).collect(),
+        ));
+    }
+    let actions = ActionSpace::new(start.info.fingers, start.info.regions).len();
+    if let Some((k, _)) = (known.iter().enumerate()).find(|(_, (_, s))| {
+        s.modes
+            .iter()
+            .chain(&s.legal)
+            .any(|&a| a as usize >= actions)
+    }) {
+        return Err(LearnError::Data {
+            file: PathBuf::from(files.join(",")),
+            line: 0,
+            reason: DataFault::Field {
+                field: format!("state {k}: modes / legal"),
+                reason: format!("not one of the model's {actions} modes"),
+            },
+        });
+    }
+    let held = held_out(
+        known.iter().map(|(m, _)| *m).collect(),
+        settings.seed,
+        settings.validation,
+    );
+    let (mut fit, mut validation) = (Vec::new(), Vec::new());
+    for (motion, s) in &known {
+        match held.contains(motion) {
+            true => validation.push(s),
+            false => fit.push(s),
+        }
+    }
+    let ctx = Fit {
+        settings: &settings,
+        norm: &start.info.normalization,
+        actions,
+    };
+    let fitted = ctx.run(
+        NetKind::Classifier,
+        &fit,
+        &validation,
+        Some(&start.classifier),
+        log,
+    )?;
+    let gate_on = if validation.is_empty() {
+        &fit
+    } else {
+        &validation
+    };
+    let gate = ctx.gate(&fitted.net, gate_on)?;
+    let info = ModelInfo {
+        classifier: fitted.report,
+        gate,
+        classifier_labels: Some(ClassifierLabels {
+            files: files.to_vec(),
+            states: known.len(),
+            feasible: known.iter().filter(|(_, s)| s.positive()).count(),
+            validation_tasks: held.len(),
+            training: settings,
+        }),
+        ..start.info.clone()
+    };
+    Ok(Model {
+        info,
+        classifier: fitted.net,
+        policy_value: start.policy_value.snapshot()?,
+    })
 }
 
 /// Fits the classifier, sets its gate and fits the policy-value network: from drawn weights,
@@ -175,6 +274,7 @@ fn fit_both(
         gate,
         policy_value: policy_value.report,
         normalization: norm,
+        classifier_labels: None,
     };
     Ok(Model {
         info,
@@ -266,11 +366,12 @@ impl<'a> Split<'a> {
 /// The `share` of the motions of `data` held out for validation (at least one left to fit),
 /// drawn with `seed`.
 fn held_out_motions(data: &[&Dataset], seed: u64, share: f64) -> HashSet<u64> {
-    let mut order: Vec<u64> = data
-        .iter()
-        .flat_map(|d| d.samples())
-        .map(|s| s.motion)
-        .collect();
+    let motions = data.iter().flat_map(|d| d.samples()).map(|s| s.motion);
+    held_out(motions.collect(), seed, share)
+}
+
+/// The `share` of the distinct `motions` held out (at least one left), drawn with `seed`.
+fn held_out(mut order: Vec<u64>, seed: u64, share: f64) -> HashSet<u64> {
     order.sort_unstable();
     order.dedup();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

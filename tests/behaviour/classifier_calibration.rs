@@ -10,48 +10,18 @@
 
 use crate::common;
 
-use dexplan::commands::learning::{CalibrateCommand, CollectCommand, calibrate, collect};
+use dexplan::commands::learning::{CalibrateCommand, calibrate};
 use dexplan::learn::completion::{CompletionSettings, Label, label_states};
 use dexplan::learn::features::ActionSpace;
 use dexplan::learn::tasks::composite_task;
-use dexplan::learn::{CollectSettings, Dataset, Learned, Model};
+use dexplan::learn::{Dataset, Learned, Model};
 use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
-
-/// `tasks` SC composites of `segments` to `max_segments` segments from motion seed `seed`,
-/// collected with `budget` evaluations each into `dir`.
-fn collected(
-    dir: &std::path::Path,
-    [tasks, segments, max_segments, budget]: [usize; 4],
-    seed: u64,
-) -> std::path::PathBuf {
-    let out = dir.join("held.jsonl");
-    let settings = CollectSettings {
-        scenario: common::repo(dexplan::learn::tasks::COLLECT_SCENARIO),
-        tasks,
-        segments,
-        max_segments,
-        primitives: Vec::new(),
-        budget,
-        seed,
-        temperature: 0.1,
-        model: None,
-        paths: false,
-    };
-    let c = CollectCommand {
-        settings,
-        out: out.clone(),
-        workers: 1,
-        fresh: true,
-    };
-    collect(&c, &mut |_| {}).unwrap();
-    out
-}
 
 #[test]
 fn calibration_counts_and_scores_each_length() {
     let dir = common::temp_dir("calibration");
-    let data = collected(&dir, [2, 1, 2, 6], 9100);
+    let data = common::collected(&dir, [2, 1, 2, 6], 9100);
     let model_file = common::repo("assets/models/sc96.json");
     let report = dir.join("calibration.md");
     let measured = calibrate(&CalibrateCommand {
@@ -142,7 +112,7 @@ fn completion_labels_agree_with_what_is_known_without_them() {
     let dir = common::temp_dir("completion-labels");
     // One T = 192 task and 3 evaluations: of the states its tree expands, some have a
     // feasible completion that no evaluation went through.
-    let data = collected(&dir, [1, 4, 4, 3], 7002);
+    let data = common::collected(&dir, [1, 4, 4, 3], 7002);
     let model_file = common::repo("assets/models/sc96.json");
     let model = Learned::new(Model::load(&model_file).unwrap(), "m").unwrap();
     let dataset = Dataset::load(&data).unwrap();

@@ -129,8 +129,39 @@ pub fn fresh_model(regions: usize, seed: u64) -> dexplan::learn::Model {
                 std: vec![1.0; 12],
             },
             training,
+            classifier_labels: None,
         },
         classifier,
         policy_value,
     }
+}
+
+/// `tasks` SC composites of `segments` to `max_segments` segments from motion seed `seed`,
+/// collected with `budget` evaluations each into `dir`.
+pub fn collected(
+    dir: &std::path::Path,
+    [tasks, segments, max_segments, budget]: [usize; 4],
+    seed: u64,
+) -> std::path::PathBuf {
+    let out = dir.join("held.jsonl");
+    let settings = dexplan::learn::CollectSettings {
+        scenario: repo(dexplan::learn::tasks::COLLECT_SCENARIO),
+        tasks,
+        segments,
+        max_segments,
+        primitives: Vec::new(),
+        budget,
+        seed,
+        temperature: 0.1,
+        model: None,
+        paths: false,
+    };
+    let c = dexplan::commands::learning::CollectCommand {
+        settings,
+        out: out.clone(),
+        workers: 1,
+        fresh: true,
+    };
+    dexplan::commands::learning::collect(&c, &mut |_| {}).unwrap();
+    out
 }

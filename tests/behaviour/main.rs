@@ -11,6 +11,7 @@ mod admm_statuses;
 mod admm_torque_test;
 mod campaign_shards;
 mod classifier_calibration;
+mod classifier_labels;
 mod data_collection;
 mod desired_wrench;
 mod diverged_prefixes;
