@@ -212,6 +212,10 @@ pub struct TrainClassifierArgs {
     /// Precision the gate must reach on the held-out states.
     #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
     gate_precision: f64,
+    /// Weigh every state alike in the loss, instead of positives by the class ratio: the
+    /// probabilities then estimate the share of feasible states, not a balanced one.
+    #[arg(long)]
+    unweighted: bool,
 }
 
 impl TrainClassifierArgs {
@@ -227,6 +231,7 @@ impl TrainClassifierArgs {
                 learning_rate: self.learning_rate,
                 validation: self.validation,
                 gate_precision: self.gate_precision,
+                weight_positives: !self.unweighted,
                 ..TrainSettings::default()
             },
         };
