@@ -42,7 +42,7 @@ impl CompletionSettings {
     /// Checks every value; on failure the field and why.
     pub fn validate(&self) -> Result<(), Invalid> {
         at_least_one("states_per_task", self.states_per_task)?;
-        at_least_one("budget", self.budget)?;
+        at_least_one("complete_budget", self.budget)?;
         at_least_one("workers", self.workers)
     }
 }
@@ -106,13 +106,21 @@ impl Labelled {
             Label::Unknown => return None,
         };
         Some(Sample {
+            reward,
+            ..self.bare_sample()
+        })
+    }
+
+    /// The state as a sample with reward 0 (negative), whatever its label.
+    fn bare_sample(&self) -> Sample {
+        Sample {
             modes: self.modes.clone(),
             goal: self.goal,
             legal: self.legal.clone(),
             policy: Vec::new(),
             value: 0.0,
-            reward,
-        })
+            reward: 0.0,
+        }
     }
 }
 
@@ -123,11 +131,19 @@ pub fn read_labels(path: &Path) -> Result<Vec<Labelled>, LearnError> {
     (text.lines().enumerate())
         .filter(|(_, line)| !line.trim().is_empty())
         .map(|(i, line)| {
-            serde_json::from_str(line).map_err(|e| LearnError::Data {
+            let bad = |reason| LearnError::Data {
                 file: path.to_path_buf(),
                 line: i + 1,
-                reason: DataFault::Json(e),
-            })
+                reason,
+            };
+            let l: Labelled = serde_json::from_str(line).map_err(|e| bad(DataFault::Json(e)))?;
+            let state = l.bare_sample();
+            // Any action index a line can hold passes here; the model's own count is checked
+            // where a model reads the labels.
+            state
+                .check(usize::from(u8::MAX) + 1, l.planning_steps)
+                .map_err(|(field, reason)| bad(DataFault::Field { field, reason }))?;
+            Ok(l)
         })
         .collect()
 }

@@ -123,7 +123,7 @@ impl Sample {
     /// The sample's indices below `actions`, at most `steps` modes chosen, the legal actions
     /// distinct and ascending, the policy a distribution over them, the goal finite, value and
     /// reward in [0, 1]; on failure the field and why.
-    fn check(&self, actions: usize, steps: usize) -> Result<(), (String, String)> {
+    pub(super) fn check(&self, actions: usize, steps: usize) -> Result<(), (String, String)> {
         let fault = |field: String, reason: String| Err((field, reason));
         if self.modes.len() > steps {
             return fault(

@@ -40,6 +40,9 @@ pub enum LearnError {
     /// Training was given datasets without a single task.
     #[error("{}: no task line after line 1 (the header): no tasks collected yet", files_named(.0))]
     NoTasks(Vec<PathBuf>),
+    /// A classifier was to be trained on labels files without a state of known label.
+    #[error("{}: no state with a known label (feasible or infeasible)", files_named(.0))]
+    NoLabels(Vec<PathBuf>),
     /// The base scenario of the tasks.
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),

@@ -148,7 +148,7 @@ pub fn retrain_classifier(
         .filter_map(|l| l.sample().map(|s| (l.motion, s)))
         .collect();
     if known.is_empty() {
-        return Err(LearnError::NoTasks(
+        return Err(LearnError::NoLabels(
             files.iter().map(PathBuf::from).collect(),
         ));
     }

@@ -2,7 +2,8 @@
 //! (written by `calibrate --labels-out`). The policy-value network, goal reading and
 //! normalisation are the start's to the bit; the model records the labels it was trained on
 //! (the known ones, counted here from the file) and its gate is a probability from 0.5 on; it
-//! loads as a guide. A labels file with a bad line is refused, naming the file and the line.
+//! loads as a guide. A labels file with a line that is not a state, or a state out of range, is
+//! refused, naming the file, the line and the field.
 
 use crate::common;
 
@@ -95,7 +96,7 @@ fn a_classifier_trained_on_completion_labels_keeps_the_rest_of_its_model() {
     let refused = train_classifier(
         &TrainClassifierCommand {
             start: start_file,
-            labels: vec![bad],
+            labels: vec![bad.clone()],
             out: dir.join("never.json"),
             settings: TrainSettings::default(),
         },
@@ -107,5 +108,16 @@ fn a_classifier_trained_on_completion_labels_keeps_the_rest_of_its_model() {
         "{message}"
     );
     assert!(!dir.join("never.json").exists());
+    // A third line whose goal is out of range: refused, naming the line and the field.
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut far: serde_json::Value = serde_json::from_str(&lines[2]).unwrap();
+    far["goal"][4] = serde_json::json!(1e9);
+    lines[2] = far.to_string();
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let message = read_labels(&bad).unwrap_err().to_string();
+    assert!(
+        message.contains("bad.jsonl") && message.contains('3') && message.contains("goal[4]"),
+        "{message}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
