@@ -6,7 +6,7 @@
 # seeds from 7000 (training used 0 … and 8000 …), then `dexplan calibrate` on both files against
 # the data's own labels and against completion labels (30 states drawn from each task, each the
 # data do not call positive searched to its completions with 50 evaluations), writing
-# reports/calibration.md. About 10 minutes on a 2-core machine.
+# reports/calibration.md. About 6 minutes on a 2-core machine (collect 178 s, calibrate 151 s).
 # Usage: bash scripts/calibration.sh [MODEL_FILE]
 set -euo pipefail
 cd "$(dirname "$0")/.."
