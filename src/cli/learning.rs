@@ -88,6 +88,40 @@ impl CollectArgs {
     }
 }
 
+/// The training settings `train` and `train-classifier` share.
+#[derive(clap::Args)]
+struct FitArgs {
+    /// Seed of the initial weights, the validation split, the shuffling and dropout.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Most epochs per network.
+    #[arg(long, default_value_t = TrainSettings::default().epochs)]
+    epochs: usize,
+    /// Epochs without a better validation loss before stopping.
+    #[arg(long, default_value_t = TrainSettings::default().patience)]
+    patience: usize,
+    /// Adam step size.
+    #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
+    learning_rate: f64,
+    /// Precision the classifier's gate must reach on the validation samples.
+    #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
+    gate_precision: f64,
+}
+
+impl FitArgs {
+    /// The default training settings with these.
+    fn settings(&self) -> TrainSettings {
+        TrainSettings {
+            seed: self.seed,
+            epochs: self.epochs,
+            patience: self.patience,
+            learning_rate: self.learning_rate,
+            gate_precision: self.gate_precision,
+            ..TrainSettings::default()
+        }
+    }
+}
+
 /// `dexplan train`.
 #[derive(clap::Args)]
 pub struct TrainArgs {
@@ -97,15 +131,8 @@ pub struct TrainArgs {
     /// Model file to write.
     #[arg(long, default_value = "assets/models/sc96.json")]
     out: PathBuf,
-    /// Seed of weights, split, shuffling and dropout.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Most epochs per network.
-    #[arg(long, default_value_t = TrainSettings::default().epochs)]
-    epochs: usize,
-    /// Epochs without a better validation loss before stopping.
-    #[arg(long, default_value_t = TrainSettings::default().patience)]
-    patience: usize,
+    #[command(flatten)]
+    fit: FitArgs,
     /// Mini-batch size.
     #[arg(long, default_value_t = TrainSettings::default().batch)]
     batch: usize,
@@ -128,18 +155,12 @@ pub struct TrainArgs {
     /// With --start: keep its classifier and gate and train the policy-value network only.
     #[arg(long, requires = "start")]
     keep_classifier: bool,
-    /// Adam step size.
-    #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
-    learning_rate: f64,
     /// AdamW's decoupled weight decay (0: plain Adam).
     #[arg(long, default_value_t = TrainSettings::default().weight_decay)]
     weight_decay: f64,
     /// Dropout probability of the hidden units while training.
     #[arg(long, default_value_t = TrainSettings::default().net.dropout)]
     dropout: f64,
-    /// Precision the classifier's gate must reach on the validation samples.
-    #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
-    gate_precision: f64,
     /// Print every epoch (default: only the improving ones and the first).
     #[arg(long)]
     verbose: bool,
@@ -151,22 +172,17 @@ impl TrainArgs {
             data: self.data,
             out: self.out,
             settings: TrainSettings {
-                seed: self.seed,
-                epochs: self.epochs,
-                patience: self.patience,
                 batch: self.batch,
                 length_batches: self.length_batches,
                 goal_encoding: self.goal_encoding,
                 history: self.history,
-                learning_rate: self.learning_rate,
                 weight_decay: self.weight_decay,
-                gate_precision: self.gate_precision,
                 keep_classifier: self.keep_classifier,
                 net: NetConfig {
                     dropout: self.dropout,
                     ..NetConfig::default()
                 },
-                ..TrainSettings::default()
+                ..self.fit.settings()
             },
             start: self.start,
         };
@@ -194,24 +210,11 @@ pub struct TrainClassifierArgs {
     /// Where the model goes.
     #[arg(long)]
     out: PathBuf,
-    /// Seed of the split, the shuffling and dropout.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Most epochs.
-    #[arg(long, default_value_t = TrainSettings::default().epochs)]
-    epochs: usize,
-    /// Stop after this many epochs without a better validation loss.
-    #[arg(long, default_value_t = TrainSettings::default().patience)]
-    patience: usize,
-    /// Adam step size.
-    #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
-    learning_rate: f64,
+    #[command(flatten)]
+    fit: FitArgs,
     /// Share of the motions held out for validation and the gate.
     #[arg(long, default_value_t = TrainSettings::default().validation)]
     validation: f64,
-    /// Precision the gate must reach on the held-out states.
-    #[arg(long, default_value_t = TrainSettings::default().gate_precision)]
-    gate_precision: f64,
     /// Weigh every state alike in the loss, instead of positives by the class ratio: the
     /// probabilities then estimate the share of feasible states, not a balanced one.
     #[arg(long)]
@@ -225,14 +228,9 @@ impl TrainClassifierArgs {
             labels: self.labels,
             out: self.out,
             settings: TrainSettings {
-                seed: self.seed,
-                epochs: self.epochs,
-                patience: self.patience,
-                learning_rate: self.learning_rate,
                 validation: self.validation,
-                gate_precision: self.gate_precision,
                 weight_positives: !self.unweighted,
-                ..TrainSettings::default()
+                ..self.fit.settings()
             },
         };
         let report = train_classifier(&command, &mut |e| println!("{e}"))?;
