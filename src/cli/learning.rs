@@ -205,8 +205,13 @@ pub struct TrainClassifierArgs {
     start: PathBuf,
     /// Labels files from `calibrate --labels-out` on tasks for training (repeat or
     /// comma-separate for several).
-    #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
+    #[arg(long, value_delimiter = ',', num_args = 1.., required_unless_present = "data")]
     labels: Vec<PathBuf>,
+    /// Datasets from `collect` whose settled states are labels too: each positive sample
+    /// (feasible) and each one whose search settled every completion, none feasible
+    /// (infeasible); the rest are left out (repeat or comma-separate for several).
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    data: Vec<PathBuf>,
     /// Where the model goes.
     #[arg(long)]
     out: PathBuf,
@@ -226,6 +231,7 @@ impl TrainClassifierArgs {
         let command = TrainClassifierCommand {
             start: self.start,
             labels: self.labels,
+            data: self.data,
             out: self.out,
             settings: TrainSettings {
                 validation: self.validation,

@@ -52,9 +52,10 @@ enum Command {
     /// Trains the value classifier and the policy-value network on a dataset and writes the
     /// model file, printing each epoch's losses and accuracy.
     Train(learning::TrainArgs),
-    /// Trains a model's value classifier on from its weights on completion labels (from
-    /// `calibrate --labels-out`), sets its gate again and writes the model with its
-    /// policy-value network as it was.
+    /// Trains a model's value classifier on from its weights on states whose label is known
+    /// (completion labels from `calibrate --labels-out`, and the states a collection's search
+    /// settled), sets its gate again and writes the model with its policy-value network as it
+    /// was.
     TrainClassifier(learning::TrainClassifierArgs),
     /// Measures how well a model's value classifier matches searches it was not trained on:
     /// per data file and task length the positive share, mean probability, Brier score,

@@ -3,7 +3,8 @@
 
 use super::CommandError;
 use crate::learn::calibration::{Calibrated, calibrate as measure, calibrate_completions};
-use crate::learn::completion::{CompletionSettings, label_states, read_labels};
+use crate::learn::completion::{CompletionSettings, label_states};
+use crate::learn::train::KnownStates;
 use crate::learn::{
     self, CollectSettings, Dataset, EpochLog, LearnError, Learned, Model, StartModel, TaskRecord,
     TrainSettings,
@@ -166,26 +167,24 @@ pub struct TrainClassifierCommand {
     pub start: PathBuf,
     /// The labels files (`calibrate --labels-out`).
     pub labels: Vec<PathBuf>,
+    /// Datasets (`collect`) whose settled states are labels too.
+    pub data: Vec<PathBuf>,
     /// The model file to write.
     pub out: PathBuf,
     /// Seed, epochs, patience, step size, validation share, gate precision.
     pub settings: TrainSettings,
 }
 
-/// Trains the start model's classifier on from its weights on completion labels, sets its gate
-/// again and writes the model; `each` sees every epoch.
+/// Trains the start model's classifier on from its weights on the known labels of labels files
+/// and datasets, sets its gate again and writes the model; `each` sees every epoch.
 pub fn train_classifier(
     c: &TrainClassifierCommand,
     each: &mut dyn FnMut(&EpochLog),
 ) -> Result<TrainReport, CommandError> {
     let started = Instant::now();
     let start = Model::load(&c.start)?;
-    let mut labels = Vec::new();
-    for file in &c.labels {
-        labels.extend(read_labels(file)?);
-    }
-    let files: Vec<String> = c.labels.iter().map(|p| p.display().to_string()).collect();
-    let model = learn::train::retrain_classifier(&start, &labels, &files, &c.settings, each)?;
+    let known = KnownStates::read(&c.labels, &c.data)?;
+    let model = learn::train::retrain_classifier(&start, &known, &c.settings, each)?;
     model.save(&c.out)?;
     Ok(TrainReport {
         model,

@@ -5,8 +5,9 @@
 //! feasible sequence through the state) says as much about the budget as about the state: on a
 //! long task 200 evaluations reach few of the states that have a feasible completion. Here a
 //! few states of each task are drawn at random from those the training-mode search expanded
-//! (the states the guide is asked about), and each state not already known positive gets its
-//! own search: the untrained search over the modes after it, the task's settings, a budget of
+//! (the states the guide is asked about), and each state the training-mode search did not
+//! settle (found no feasible sequence through, nor evaluated or pruned every completion of)
+//! gets its own search: the untrained search over the modes after it, the task's settings, a budget of
 //! its own. It ends `Found` (positive), with every completion evaluated or through a mode
 //! that failed a per-mode test (negative: the search's own proof), or out of budget (unknown).
 
@@ -83,10 +84,10 @@ pub struct Labelled {
     pub tree_positive: bool,
     /// The completion label.
     pub label: Label,
-    /// Evaluations its completion search spent (0 when the dataset's label was positive).
+    /// Evaluations its completion search spent (0 when the dataset's search settled it).
     pub evaluations: usize,
     /// The feasible sequence its completion search found (the state's modes first), as
-    /// action indices; none when it found none or the dataset's label was positive.
+    /// action indices; none when it found none or the dataset's search settled the state.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub completion: Option<Vec<u8>>,
 }
@@ -120,6 +121,7 @@ impl Labelled {
             policy: Vec::new(),
             value: 0.0,
             reward: 0.0,
+            exhausted: self.label == Label::Infeasible,
         }
     }
 }
@@ -192,7 +194,8 @@ pub fn label_states(
     Ok(out.into_iter().flatten().collect())
 }
 
-/// Labels one state: the dataset's positive as it is, else by a search of its completions.
+/// Labels one state: as the dataset's search settled it (feasible or infeasible), else by a
+/// search of its completions.
 fn label_one(
     model: &Learned,
     job: &Job,
@@ -215,9 +218,9 @@ fn label_one(
         .iter()
         .map(|&m| space.modes[m as usize].clone())
         .collect();
-    let (label, evaluations, completion) = match sample.positive() {
-        true => (Label::Feasible, 0, None),
-        false => {
+    let (label, evaluations, completion) = match sample.label() {
+        known @ (Label::Feasible | Label::Infeasible) => (known, 0, None),
+        Label::Unknown => {
             let mcts = crate::plan::mcts::MctsSettings {
                 budget: settings.budget,
                 seed: settings.seed ^ motion,

@@ -10,6 +10,7 @@
 //! value Q) and the reward: the best reward of any evaluated sequence through the state. A
 //! sample is positive when that reward is above zero, i.e. the state has a feasible completion.
 
+use super::completion::Label;
 use super::error::{DataFault, LearnError};
 use super::features::{ActionSpace, GOAL_FEATURES, goal_features};
 use super::model::{Learned, check_hand, load_guide};
@@ -49,12 +50,27 @@ pub struct Sample {
     pub value: f32,
     /// Best reward of an evaluated sequence through this state (0: none feasible).
     pub reward: f32,
+    /// Whether the search settled every completion of the state (each evaluated, or through a
+    /// mode that failed a per-mode test); absent (false) in files written before it was kept.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub exhausted: bool,
 }
 
 impl Sample {
     /// Whether the state has a known feasible completion.
     pub fn positive(&self) -> bool {
         self.reward > 0.0
+    }
+
+    /// What the search that made the sample knows of the state's completions: feasible (one
+    /// was found), infeasible (every one settled, none feasible) or unknown (the budget ended
+    /// first: the sample's negative label then only says none was found).
+    pub fn label(&self) -> Label {
+        match (self.positive(), self.exhausted) {
+            (true, _) => Label::Feasible,
+            (false, true) => Label::Infeasible,
+            (false, false) => Label::Unknown,
+        }
     }
 }
 
@@ -184,6 +200,10 @@ struct Header {
     /// Digests of the base scenario and the model file (absent in files of earlier versions).
     #[serde(default)]
     inputs: Option<Inputs>,
+    /// Whether the samples say which states the search settled ([`Sample::exhausted`]; absent,
+    /// false, in files of earlier versions, whose every sample reads as not settled).
+    #[serde(default)]
+    settled: bool,
 }
 
 /// A dataset read back: its settings and the tasks in index order.
@@ -193,6 +213,9 @@ pub struct Dataset {
     pub file: PathBuf,
     /// How it was collected.
     pub settings: CollectSettings,
+    /// Whether its samples say which states the search settled (files of earlier versions do
+    /// not: none of their samples is marked exhausted).
+    pub settled: bool,
     /// The tasks collected so far.
     pub tasks: Vec<TaskRecord>,
 }
@@ -215,6 +238,7 @@ impl Dataset {
         Ok(Self {
             file: path.to_path_buf(),
             settings: file.header.settings,
+            settled: file.header.settled,
             tasks: file.tasks,
         })
     }
@@ -228,6 +252,21 @@ impl Dataset {
                 sample,
             })
         })
+    }
+}
+
+/// The error for a dataset of an earlier version, whose samples do not say which states their
+/// search settled, where that is needed.
+pub(super) fn unsettled(path: &Path) -> LearnError {
+    LearnError::Data {
+        file: path.to_path_buf(),
+        line: 1,
+        reason: DataFault::Field {
+            field: "settled".into(),
+            reason: "absent: written by a version that did not mark the states its searches \
+                     settled; collect it again with --fresh"
+                .into(),
+        },
     }
 }
 
@@ -376,6 +415,7 @@ fn sample_of(
         policy,
         value: value as f32,
         reward: reward as f32,
+        exhausted: node.exhausted,
     })
 }
 
@@ -418,6 +458,7 @@ fn path_sample(
         child_visits: Vec::new(),
         visits: 0.0,
         value_sum: 0.0,
+        exhausted: false,
     };
     (reward > 0.0 && node.legal.contains(&next))
         .then(|| sample_of(problem, &node, best, space))
@@ -484,6 +525,7 @@ impl<'p> Appender<'p> {
             format: DATA_FORMAT.into(),
             settings: settings.clone(),
             inputs: Some(inputs),
+            settled: true,
         };
         if path.exists() && !fresh {
             return Self::resume(path, &header);
@@ -523,6 +565,10 @@ impl<'p> Appender<'p> {
                 line: 1,
                 reason: DataFault::OtherInputs(changed),
             });
+        }
+        if old.header.settled != header.settled {
+            // Its tasks would be a mix of marked and unmarked samples.
+            return Err(unsettled(path));
         }
         if old.header.settings.tasks != header.settings.tasks {
             // Rewrite the header so the file says how many tasks it was asked for.

@@ -259,13 +259,17 @@ pub struct DataSummary {
     pub validation_tasks: usize,
 }
 
-/// A classifier trained again on completion labels (`dexplan train-classifier`): the labels and
-/// how it was trained.
+/// A classifier trained again on states whose label is known (`dexplan train-classifier`):
+/// completion labels and the settled states of datasets, and how it was trained.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClassifierLabels {
     /// The labels files, as given.
     pub files: Vec<String>,
+    /// The dataset files whose settled states were used: each positive sample (feasible) and
+    /// each exhausted one with none feasible (infeasible); absent in models trained before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub data: Vec<String>,
     /// States with a known label in them (unknown ones are not used).
     pub states: usize,
     /// Of those, feasible.

@@ -5,8 +5,8 @@
 //! policy-value network on the positive samples only; Adam, mini-batches, a validation split by
 //! task, early stopping on the validation loss.
 
-use super::completion::Labelled;
-use super::data::{Dataset, Sample, TaskRecord};
+use super::completion::{Label, read_labels};
+use super::data::{Dataset, Sample, TaskRecord, unsettled};
 use super::error::{DataFault, LearnError, ModelFault};
 use super::features::{ActionSpace, recent};
 use super::infer::sigmoid;
@@ -126,15 +126,54 @@ fn with_start_layers(settings: &TrainSettings, start: &Model) -> TrainSettings {
     }
 }
 
-/// The model `start` with its classifier trained on from its weights on completion-labelled
-/// states (`labels`, read from `files`; the unknown ones left out) and its gate set again on
-/// the held-out motions' states, the policy-value network and everything else kept. The start's
+/// States whose label is known, each with its task's motion seed, and the files they came from.
+#[derive(Debug, Clone, Default)]
+pub struct KnownStates {
+    /// Motion seed and sample (positive: feasible) of each state.
+    pub states: Vec<(u64, Sample)>,
+    /// The completion-labels files read (`calibrate --labels-out`), as given.
+    pub labels: Vec<String>,
+    /// The datasets read (`collect`), as given.
+    pub data: Vec<String>,
+}
+
+impl KnownStates {
+    /// The known states of completion-labels files (the unknown ones left out) and of
+    /// datasets: each sample the collecting search settled ([`Sample::label`]), the rest left
+    /// out, since the budget, not the state, may be why no feasible completion was found.
+    pub fn read(labels: &[PathBuf], data: &[PathBuf]) -> Result<Self, LearnError> {
+        let mut known = Self::default();
+        for file in labels {
+            let read = read_labels(file)?;
+            known.states.extend(
+                read.iter()
+                    .filter_map(|l| l.sample().map(|s| (l.motion, s))),
+            );
+            known.labels.push(file.display().to_string());
+        }
+        for file in data {
+            let set = Dataset::load(file)?;
+            if !set.settled {
+                return Err(unsettled(file));
+            }
+            known.states.extend(
+                (set.samples())
+                    .filter(|m| m.sample.label() != Label::Unknown)
+                    .map(|m| (m.motion, m.sample.clone())),
+            );
+            known.data.push(file.display().to_string());
+        }
+        Ok(known)
+    }
+}
+
+/// The model `start` with its classifier trained on from its weights on the `known` states
+/// and its gate set again on the held-out motions' states, the policy-value network and everything else kept. The start's
 /// layers, goal reading and normalisation are kept; `settings` gives the seed, epochs, step
 /// size, patience, validation share, class weighting and gate precision.
 pub fn retrain_classifier(
     start: &Model,
-    labels: &[Labelled],
-    files: &[String],
+    known: &KnownStates,
     settings: &TrainSettings,
     log: &mut dyn FnMut(&EpochLog),
 ) -> Result<Model, LearnError> {
@@ -144,23 +183,20 @@ pub fn retrain_classifier(
         ..with_start_layers(settings, start)
     };
     settings.validate()?;
-    let known: Vec<(u64, Sample)> = (labels.iter())
-        .filter_map(|l| l.sample().map(|s| (l.motion, s)))
-        .collect();
-    if known.is_empty() {
-        return Err(LearnError::NoLabels(
-            files.iter().map(PathBuf::from).collect(),
-        ));
+    let files = || known.labels.iter().chain(&known.data).cloned();
+    let known_states = &known.states;
+    if known_states.is_empty() {
+        return Err(LearnError::NoLabels(files().map(PathBuf::from).collect()));
     }
     let actions = ActionSpace::new(start.info.fingers, start.info.regions).len();
-    if let Some((k, _)) = (known.iter().enumerate()).find(|(_, (_, s))| {
+    if let Some((k, _)) = (known_states.iter().enumerate()).find(|(_, (_, s))| {
         s.modes
             .iter()
             .chain(&s.legal)
             .any(|&a| a as usize >= actions)
     }) {
         return Err(LearnError::Data {
-            file: PathBuf::from(files.join(",")),
+            file: PathBuf::from(files().collect::<Vec<_>>().join(",")),
             line: 0,
             reason: DataFault::Field {
                 field: format!("state {k}: modes / legal"),
@@ -169,12 +205,12 @@ pub fn retrain_classifier(
         });
     }
     let held = held_out(
-        known.iter().map(|(m, _)| *m).collect(),
+        known_states.iter().map(|(m, _)| *m).collect(),
         settings.seed,
         settings.validation,
     );
     let (mut fit, mut validation) = (Vec::new(), Vec::new());
-    for (motion, s) in &known {
+    for (motion, s) in known_states {
         match held.contains(motion) {
             true => validation.push(s),
             false => fit.push(s),
@@ -202,9 +238,10 @@ pub fn retrain_classifier(
         classifier: fitted.report,
         gate,
         classifier_labels: Some(ClassifierLabels {
-            files: files.to_vec(),
-            states: known.len(),
-            feasible: known.iter().filter(|(_, s)| s.positive()).count(),
+            files: known.labels.clone(),
+            data: known.data.clone(),
+            states: known_states.len(),
+            feasible: known_states.iter().filter(|(_, s)| s.positive()).count(),
             validation_tasks: held.len(),
             training: settings,
         }),
@@ -848,6 +885,7 @@ mod tests {
             policy: vec![1.0],
             value: 0.0,
             reward: 0.0,
+            exhausted: false,
         }
     }
 

@@ -166,6 +166,9 @@ pub struct NodeRecord {
     pub visits: f64,
     /// Sum of the values backed up through the node.
     pub value_sum: f64,
+    /// Whether the search settled every complete sequence below it: each one evaluated, or
+    /// through a mode that failed a per-mode test (a staged search settles only its stage).
+    pub exhausted: bool,
 }
 
 /// How a search ended.
@@ -218,6 +221,11 @@ pub struct SearchStats {
     /// infeasible evaluated sequence did up to where it left the motion.
     #[serde(default)]
     pub diverged: usize,
+    /// Leaves valued 0 without an evaluation because their rollout reached the node limit
+    /// ([`MctsSettings::rollout_node_limit`]) before it found a complete legal sequence (they
+    /// are not settled: one may exist below).
+    #[serde(default)]
+    pub cut_short: usize,
     /// Mean number of legal actions of the expanded nodes.
     pub legal_actions_mean: f64,
     /// Largest number of legal actions of a node.
@@ -361,6 +369,9 @@ enum Completion {
     /// Every complete legal sequence below begins as a diverged sequence did
     /// ([`MctsSettings::avoid_diverged_prefixes`]): the leaf is valued 0 without an evaluation.
     Diverged,
+    /// The walk reached the node limit before it found a complete legal sequence: not known
+    /// whether one exists below.
+    CutShort,
     /// No complete legal sequence below.
     None,
 }
@@ -726,7 +737,8 @@ impl<'a> Search<'a> {
     /// backtracked out of), preferring a sequence not evaluated yet and, with
     /// `avoid_diverged_prefixes`, one that does not begin as an evaluated sequence did up to
     /// where it left the motion: [`Completion::Diverged`] when every one found does (and the
-    /// walk saw them all), [`Completion::None`] when there is none (within the node limit).
+    /// walk saw them all), [`Completion::None`] when there is none, [`Completion::CutShort`]
+    /// when the walk reached the node limit first.
     fn rollout(&mut self, chosen: Vec<Mode>) -> Completion {
         let avoid = self.settings.avoid_diverged_prefixes;
         if avoid && (1..=chosen.len()).any(|l| self.diverged.contains(&chosen[..l])) {
@@ -751,6 +763,7 @@ impl<'a> Search<'a> {
         }
         match found.or(walk.fallback) {
             Some(sequence) => Completion::Sequence(sequence),
+            None if walk.visited > self.settings.rollout_node_limit => Completion::CutShort,
             None => Completion::None,
         }
     }
@@ -860,6 +873,11 @@ impl<'a> Search<'a> {
             Completion::Diverged => {
                 // Not exhausted: its terminal nodes are still evaluated once selected.
                 self.stats.diverged += 1;
+                Job::Known(0.0)
+            }
+            Completion::CutShort => {
+                // Not exhausted either: the tree goes on below it when selected.
+                self.stats.cut_short += 1;
                 Job::Known(0.0)
             }
             Completion::Sequence(seq) => {
@@ -1088,6 +1106,7 @@ impl<'a> Search<'a> {
                     child_visits: n.children.iter().map(|&c| self.nodes[c].visits).collect(),
                     visits: n.visits,
                     value_sum: n.value_sum,
+                    exhausted: n.exhausted,
                 }
             })
             .collect()
@@ -1138,6 +1157,7 @@ pub fn merged_outcome(
         stats.memo_hits += s.stats.memo_hits;
         stats.pruned += s.stats.pruned;
         stats.diverged += s.stats.diverged;
+        stats.cut_short += s.stats.cut_short;
         stats.legal_actions_max = stats.legal_actions_max.max(s.stats.legal_actions_max);
         for (sum, &(a, b)) in sums.iter_mut().zip(&s.legal_sums) {
             sum.0 += a;

@@ -50,6 +50,7 @@ fn a_classifier_trained_on_completion_labels_keeps_the_rest_of_its_model() {
         &TrainClassifierCommand {
             start: start_file.clone(),
             labels: vec![labels.clone()],
+            data: Vec::new(),
             out: out.clone(),
             settings,
         },
@@ -97,6 +98,7 @@ fn a_classifier_trained_on_completion_labels_keeps_the_rest_of_its_model() {
         &TrainClassifierCommand {
             start: start_file,
             labels: vec![bad.clone()],
+            data: Vec::new(),
             out: dir.join("never.json"),
             settings: TrainSettings::default(),
         },

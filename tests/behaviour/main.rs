@@ -45,6 +45,7 @@ mod rollout_novelty;
 mod same_seed_same_output;
 mod scenario_errors;
 mod sequences_left;
+mod settled_states;
 mod shipped_models;
 mod sim_backends;
 mod sim_cli;

@@ -12,6 +12,7 @@ fn dataset(samples: Vec<Sample>) -> Dataset {
     Dataset {
         file: PathBuf::from("toy"),
         settings: CollectSettings::default(),
+        settled: true,
         tasks: vec![TaskRecord {
             index: 0,
             steps: 48,
@@ -60,6 +61,7 @@ fn the_policy_value_network_overfits_a_tiny_set() {
                 policy,
                 value: 0.1 * i as f32,
                 reward: 0.5,
+                exhausted: false,
             }
         })
         .collect();
@@ -112,6 +114,7 @@ fn imbalanced(n: usize, seed: u64) -> Vec<Sample> {
                 policy: vec![0.5, 0.5],
                 value: if positive { 0.5 } else { 0.0 },
                 reward: if positive { 0.9 } else { 0.0 },
+                exhausted: false,
             }
         })
         .collect()

@@ -41,6 +41,7 @@ fn toy(file: &str, seed: u64, fingers: usize) -> Dataset {
                         policy: vec![0.6, 0.3, 0.1],
                         value: if positive { 0.7 } else { 0.0 },
                         reward: if positive { 0.8 } else { 0.0 },
+                        exhausted: false,
                     }
                 })
                 .collect(),
@@ -52,6 +53,7 @@ fn toy(file: &str, seed: u64, fingers: usize) -> Dataset {
             seed,
             ..CollectSettings::default()
         },
+        settled: true,
         tasks,
     }
 }
