@@ -5,8 +5,9 @@
 # 2 … 8 segments and on 16 random mixed composites (S, SC, R, L, P) of 1 … 8 segments, motion
 # seeds from 7000 (training used 0 … and 8000 …), then `dexplan calibrate` on both files against
 # the data's own labels and against completion labels (30 states drawn from each task, each the
-# data do not call positive searched to its completions with 50 evaluations), writing
-# reports/calibration.md. About 6 minutes on a 2-core machine (collect 178 s, calibrate 151 s).
+# data did not settle searched to its completions with 50 evaluations), writing
+# reports/calibration.md. About 6 minutes on a 2-core machine (collect 178 s, calibrate 151 s;
+# 311 s and 291 s in a slower hour with a build beside it).
 # Usage: bash scripts/calibration.sh [MODEL_FILE]
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -227,7 +227,9 @@ fn label_one(
                 threads: 1,
                 ..problem.settings().mcts.clone()
             };
-            let outcome = Search::stage(&problem, &Uniform, mcts, prefix, usize::MAX).run();
+            let outcome = Search::stage(&problem, &Uniform, mcts, prefix, usize::MAX)
+                .evaluation_only()
+                .run();
             let label = match outcome.status {
                 SearchStatus::Found => Label::Feasible,
                 SearchStatus::NoLegalSequence => Label::Infeasible,

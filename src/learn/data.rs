@@ -487,9 +487,11 @@ pub fn collect_task(
         ..problem.settings().mcts.clone()
     };
     let t0 = Instant::now();
-    let mut search = Search::new(&problem, guide, mcts).with_exploration(Exploration::Softmax {
-        temperature: settings.temperature,
-    });
+    let mut search = Search::new(&problem, guide, mcts)
+        .with_exploration(Exploration::Softmax {
+            temperature: settings.temperature,
+        })
+        .evaluation_only();
     while search.next_feasible().is_some() {}
     let time_s = t0.elapsed().as_secs_f64();
     Ok(TaskRecord {

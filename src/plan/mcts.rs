@@ -13,7 +13,7 @@ use crate::plan::diagnosis::{Ended, why_no_plan};
 use crate::plan::modes::{Mode, ModeRules};
 use crate::plan::plan_file::ContactPlan;
 use crate::plan::policy::{Guidance, PolicyInput, PolicyValue, intermediate_goal};
-use crate::plan::score::score_with_memory;
+use crate::plan::score::{Finish, score_with_memory};
 use crate::plan::sequence::ContactSequence;
 use crate::pool;
 use crate::settings::{Invalid, at_least_one, non_negative, unit_interval};
@@ -418,6 +418,8 @@ pub struct Search<'a> {
     pending: HashSet<Vec<Mode>>,
     rng: ChaCha8Rng,
     exploration: Exploration,
+    /// What is done to the feasible plans it evaluates.
+    finish: Finish,
     stats: SearchStats,
     legal_sums: Vec<(f64, usize)>,
     ik_time: f64,
@@ -474,6 +476,7 @@ impl<'a> Search<'a> {
             policy,
             rng: ChaCha8Rng::seed_from_u64(settings.seed),
             exploration: Exploration::Greedy,
+            finish: Finish::Full,
             settings,
             rules,
             memory: Memory::default(),
@@ -512,6 +515,14 @@ impl<'a> Search<'a> {
     /// The same search picking children by `exploration` instead of the best PUCT score.
     pub fn with_exploration(mut self, exploration: Exploration) -> Self {
         self.exploration = exploration;
+        self
+    }
+
+    /// Leaves its feasible plans unfinished ([`Finish::EvaluationOnly`]: no rolled tips, no
+    /// grip forces), which changes no reward and so nothing the search does: for searches
+    /// whose rewards and sequences are all that is kept (self-play, completion labels).
+    pub fn evaluation_only(mut self) -> Self {
+        self.finish = Finish::EvaluationOnly;
         self
     }
 
@@ -1128,7 +1139,8 @@ impl<'a> Search<'a> {
             .collect();
         let problem = self.stage.as_ref().unwrap_or(self.problem);
         let run = |s: &&ContactSequence| {
-            score_with_memory(problem, s, &self.memory).expect("legal sequences fit the task")
+            score_with_memory(problem, s, &self.memory, self.finish)
+                .expect("legal sequences fit the task")
         };
         pool::map(&sequences, sequences.len(), run, |_, _| ())
     }

@@ -71,15 +71,28 @@ pub fn score_sequence(
     problem: &Problem,
     seq: &ContactSequence,
 ) -> Result<ContactPlan, SequenceError> {
-    score_with_memory(problem, seq, problem.admm_memory())
+    score_with_memory(problem, seq, problem.admm_memory(), Finish::Full)
+}
+
+/// What is done to a feasible plan after its evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Finish {
+    /// Its tips rolled and grip forces added (`roll_tips`, `grip_utilisation`): a plan to
+    /// execute.
+    Full,
+    /// Nothing: the evaluation and the solved forces, for a search that keeps only rewards
+    /// and sequences (the finishing changes neither).
+    EvaluationOnly,
 }
 
 /// [`score_sequence`] with the ADMM reading and adding to `memory` (one belonging to this
-/// problem) instead of the problem's own: the same plan, as fast as what `memory` knows.
+/// problem) instead of the problem's own: the same plan, as fast as what `memory` knows; with
+/// [`Finish::EvaluationOnly`] the same evaluation, the plan not finished.
 pub fn score_with_memory(
     problem: &Problem,
     seq: &ContactSequence,
     memory: &Memory,
+    finish: Finish,
 ) -> Result<ContactPlan, SequenceError> {
     let task = &problem.task;
     let settings = problem.settings();
@@ -115,10 +128,11 @@ pub fn score_with_memory(
         admm_time_s,
         wall_time_s: started.elapsed().as_secs_f64(),
     };
-    if evaluation.feasible && settings.admm.roll_tips {
+    let finished = evaluation.feasible && finish == Finish::Full;
+    if finished && settings.admm.roll_tips {
         roll_contacts(task, &mut applied.steps, &settings.ik_settings());
     }
-    if evaluation.feasible && settings.admm.grip_utilisation < 1.0 {
+    if finished && settings.admm.grip_utilisation < 1.0 {
         grip(problem, &mut applied.steps);
     }
     Ok(plan_of(task, seq, applied.steps, evaluation))

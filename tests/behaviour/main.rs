@@ -15,6 +15,7 @@ mod classifier_labels;
 mod data_collection;
 mod desired_wrench;
 mod diverged_prefixes;
+mod evaluation_only;
 mod failed_rollouts;
 mod finger_kinematics;
 mod goal_search;
