@@ -7,7 +7,7 @@
 # the data's own labels and against completion labels (30 states drawn from each task, each the
 # data did not settle searched to its completions with 50 evaluations), writing
 # reports/calibration.md. About 6 minutes on a 2-core machine (collect 178 s, calibrate 151 s;
-# 311 s and 291 s in a slower hour with a build beside it).
+# 252 s and 263 s in a slower hour).
 # Usage: bash scripts/calibration.sh [MODEL_FILE]
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -47,7 +47,11 @@ pub struct MctsSettings {
     /// the next k below the plan it found, and so on, backtracking into the stage before when
     /// one has no feasible plan (`plan::stages`).
     pub stage_segments: usize,
-    /// Nodes a rollout may visit while backtracking out of dead ends (default 10000).
+    /// Nodes a rollout may visit while backtracking out of dead ends (default 10000). A
+    /// rollout that reaches it gives up on its leaf (`stats.cut_short`): the leaf is closed
+    /// like a settled one, though no one proved it empty, so a `NoLegalSequence` with cut-short
+    /// leaves is not a proof, and the nodes closed through them are not marked settled in the
+    /// search's records (`NodeRecord::exhausted`).
     pub rollout_node_limit: usize,
     /// The first this many rollouts of a search take the likeliest action at every step (ties
     /// broken at random), later ones draw each action from the prior (default 1): the learned
@@ -167,7 +171,8 @@ pub struct NodeRecord {
     /// Sum of the values backed up through the node.
     pub value_sum: f64,
     /// Whether the search settled every complete sequence below it: each one evaluated, or
-    /// through a mode that failed a per-mode test (a staged search settles only its stage).
+    /// through a mode that failed a per-mode test (a staged search settles only its stage; a
+    /// node closed through a leaf given up on after a rollout cut short is not settled).
     pub exhausted: bool,
 }
 
@@ -221,9 +226,10 @@ pub struct SearchStats {
     /// infeasible evaluated sequence did up to where it left the motion.
     #[serde(default)]
     pub diverged: usize,
-    /// Leaves valued 0 without an evaluation because their rollout reached the node limit
-    /// ([`MctsSettings::rollout_node_limit`]) before it found a complete legal sequence (they
-    /// are not settled: one may exist below).
+    /// Leaves given up on because their rollout reached the node limit
+    /// ([`MctsSettings::rollout_node_limit`]) before it found a complete legal sequence: valued
+    /// 0 and closed like a settled leaf, though one may exist below. A search that ends
+    /// `NoLegalSequence` with this above 0 has not proved that none exists.
     #[serde(default)]
     pub cut_short: usize,
     /// Mean number of legal actions of the expanded nodes.
@@ -309,6 +315,8 @@ struct Node {
     children: Vec<usize>,
     expanded: bool,
     exhausted: bool,
+    /// Exhausted through a leaf given up on after a rollout cut short (not settled).
+    given_up: bool,
 }
 
 /// Prior, visits and value sum of a child, as PUCT sees them.
@@ -370,7 +378,7 @@ enum Completion {
     /// ([`MctsSettings::avoid_diverged_prefixes`]): the leaf is valued 0 without an evaluation.
     Diverged,
     /// The walk reached the node limit before it found a complete legal sequence: not known
-    /// whether one exists below.
+    /// whether one exists below; the leaf is given up on.
     CutShort,
     /// No complete legal sequence below.
     None,
@@ -491,6 +499,7 @@ impl<'a> Search<'a> {
                 children: Vec::new(),
                 expanded: false,
                 exhausted: false,
+                given_up: false,
             }],
             memo: HashMap::new(),
             diverged: HashSet::new(),
@@ -688,6 +697,11 @@ impl<'a> Search<'a> {
                 break;
             }
             self.nodes[i].exhausted = true;
+            let given_up = self.nodes[i]
+                .children
+                .iter()
+                .any(|&c| self.nodes[c].given_up);
+            self.nodes[i].given_up |= given_up;
             p = self.nodes[i].parent;
         }
     }
@@ -736,6 +750,7 @@ impl<'a> Search<'a> {
                 children: Vec::new(),
                 expanded: false,
                 exhausted: false,
+                given_up: false,
             });
             let id = self.nodes.len() - 1;
             self.nodes[node].children.push(id);
@@ -887,8 +902,11 @@ impl<'a> Search<'a> {
                 Job::Known(0.0)
             }
             Completion::CutShort => {
-                // Not exhausted either: the tree goes on below it when selected.
+                // Given up on as if exhausted (the search would otherwise walk the node limit
+                // again below it at every selection), but not settled.
                 self.stats.cut_short += 1;
+                self.nodes[leaf].given_up = true;
+                self.mark_exhausted(leaf);
                 Job::Known(0.0)
             }
             Completion::Sequence(seq) => {
@@ -1117,7 +1135,7 @@ impl<'a> Search<'a> {
                     child_visits: n.children.iter().map(|&c| self.nodes[c].visits).collect(),
                     visits: n.visits,
                     value_sum: n.value_sum,
-                    exhausted: n.exhausted,
+                    exhausted: n.exhausted && !n.given_up,
                 }
             })
             .collect()

@@ -2,7 +2,7 @@
 //! exhausted and not positive has no feasible completion: every legal completion of it,
 //! enumerated here by the mode rules and scored one by one by the ADMM, is infeasible. A
 //! rollout cut short by its node limit settles nothing: a search whose every rollout is cut
-//! short does not end proving that no legal sequence exists. `train-classifier --data` trains
+//! short gives its leaves up, and none of its nodes is recorded as settled. `train-classifier --data` trains
 //! on exactly the settled states of a dataset (the positives and the exhausted ones), counted
 //! here from the file; a dataset written before samples were marked is refused by it and by a
 //! resumed collection, each naming the file and the field.
@@ -151,7 +151,7 @@ fn a_settled_state_without_a_feasible_sequence_has_no_feasible_completion() {
 }
 
 #[test]
-fn a_rollout_cut_short_proves_nothing() {
+fn a_rollout_cut_short_settles_nothing() {
     let text = "[motion]\n[motion.random]\nprimitive = \"SC\"\ncount = 1\nseed = 3\n";
     let problem = Scenario::load(&common::scenario_file("cut-short", text))
         .unwrap()
@@ -162,7 +162,14 @@ fn a_rollout_cut_short_proves_nothing() {
         rollout_node_limit: 1,
         ..MctsSettings::default()
     };
-    let outcome = Search::new(&problem, &Uniform, settings).run();
+    let mut search = Search::new(&problem, &Uniform, settings);
+    while search.next_feasible().is_some() {}
+    // Every rollout is cut short: the search gives its leaves up and ends without a plan, but
+    // none of its nodes, the root included, is recorded as settled.
+    let outcome = search.outcome();
     assert!(outcome.stats.cut_short > 0);
-    assert_ne!(outcome.status, SearchStatus::NoLegalSequence, "{outcome:?}");
+    assert_eq!(outcome.status, SearchStatus::NoLegalSequence);
+    let nodes = search.expanded_nodes();
+    assert!(!nodes.is_empty());
+    assert!(nodes.iter().all(|n| !n.exhausted), "{nodes:?}");
 }
