@@ -8,7 +8,9 @@
 //! A sample is the state (modes chosen so far), its goal λ_n, its legal actions, the policy
 //! target (the children's visit counts, normalised), the value target (the node's mean backed-up
 //! value Q) and the reward: the best reward of any evaluated sequence through the state. A
-//! sample is positive when that reward is above zero, i.e. the state has a feasible completion.
+//! sample is positive when that reward is above zero, i.e. the state has a feasible completion,
+//! and exhausted when the search settled every completion of it; a sample neither positive nor
+//! exhausted is one the budget ran out on ([`Sample::label`]).
 
 use super::completion::Label;
 use super::error::{DataFault, LearnError};
