@@ -47,11 +47,12 @@ pub struct MctsSettings {
     /// the next k below the plan it found, and so on, backtracking into the stage before when
     /// one has no feasible plan (`plan::stages`).
     pub stage_segments: usize,
-    /// Nodes a rollout may visit while backtracking out of dead ends (default 10000). A
-    /// rollout that reaches it gives up on its leaf (`stats.cut_short`): the leaf is closed
-    /// like a settled one, though no one proved it empty, so a `NoLegalSequence` with cut-short
-    /// leaves is not a proof, and the nodes closed through them are not marked settled in the
-    /// search's records (`NodeRecord::exhausted`).
+    /// Nodes a rollout's walk may visit while backtracking out of dead ends (default 10000).
+    /// A walk that reaches it (`stats.cut_short`) goes on as a walk that remembers the states
+    /// it found dead (a planning step and the mode before it: the rules and the per-mode tests
+    /// look back one mode only) and never enters one again, so it visits each at most once and
+    /// either finds a completion or proves that none exists. Below the limit a walk draws as
+    /// it always did, so the limit only decides when the memory starts.
     pub rollout_node_limit: usize,
     /// The first this many rollouts of a search take the likeliest action at every step (ties
     /// broken at random), later ones draw each action from the prior (default 1): the learned
@@ -171,8 +172,7 @@ pub struct NodeRecord {
     /// Sum of the values backed up through the node.
     pub value_sum: f64,
     /// Whether the search settled every complete sequence below it: each one evaluated, or
-    /// through a mode that failed a per-mode test (a staged search settles only its stage; a
-    /// node closed through a leaf given up on after a rollout cut short is not settled).
+    /// through a mode that failed a per-mode test (a staged search settles only its stage).
     pub exhausted: bool,
 }
 
@@ -226,10 +226,8 @@ pub struct SearchStats {
     /// infeasible evaluated sequence did up to where it left the motion.
     #[serde(default)]
     pub diverged: usize,
-    /// Leaves given up on because their rollout reached the node limit
-    /// ([`MctsSettings::rollout_node_limit`]) before it found a complete legal sequence: valued
-    /// 0 and closed like a settled leaf, though one may exist below. A search that ends
-    /// `NoLegalSequence` with this above 0 has not proved that none exists.
+    /// Rollouts whose walk reached the node limit ([`MctsSettings::rollout_node_limit`])
+    /// before it found a complete legal sequence, and went on remembering dead states.
     #[serde(default)]
     pub cut_short: usize,
     /// Mean number of legal actions of the expanded nodes.
@@ -315,8 +313,6 @@ struct Node {
     children: Vec<usize>,
     expanded: bool,
     exhausted: bool,
-    /// Exhausted through a leaf given up on after a rollout cut short (not settled).
-    given_up: bool,
 }
 
 /// Prior, visits and value sum of a child, as PUCT sees them.
@@ -364,10 +360,23 @@ struct Walk {
     avoid: bool,
     /// Nodes visited so far.
     visited: usize,
+    /// Past the node limit: skip the states known dead, remember the ones found dead, and
+    /// walk on without limit.
+    remember: bool,
     /// A complete sequence evaluated before, taken if no new one is found.
     fallback: Option<Vec<Mode>>,
     /// Whether a diverged prefix was left out.
     avoided: bool,
+    /// Complete sequences and diverged prefixes passed over so far: a subtree where none was
+    /// is dead for every path into it, one where some was only for this one.
+    passed_over: usize,
+}
+
+impl Walk {
+    /// Whether the walk reached the node limit `limit` without remembering dead states.
+    fn cut_short(&self, limit: usize) -> bool {
+        !self.remember && self.visited > limit
+    }
 }
 
 /// What a rollout found below a leaf.
@@ -377,9 +386,6 @@ enum Completion {
     /// Every complete legal sequence below begins as a diverged sequence did
     /// ([`MctsSettings::avoid_diverged_prefixes`]): the leaf is valued 0 without an evaluation.
     Diverged,
-    /// The walk reached the node limit before it found a complete legal sequence: not known
-    /// whether one exists below; the leaf is given up on.
-    CutShort,
     /// No complete legal sequence below.
     None,
 }
@@ -422,6 +428,10 @@ pub struct Search<'a> {
     /// For a planning step and a mode: how many infeasible evaluated sequences had the mode
     /// there and left the motion within its look-ahead ([`MctsSettings::rollout_novelty`]).
     blamed: HashMap<(usize, Mode), u32>,
+    /// The states no complete legal sequence leaves (the sequence's length and its last
+    /// mode), found by rollouts past the node limit. The rules and the per-mode tests look
+    /// back one mode only, and modes only ever fail more, so a state found dead stays dead.
+    dead: HashSet<(usize, usize)>,
     /// Sequences sent for evaluation in the current round.
     pending: HashSet<Vec<Mode>>,
     rng: ChaCha8Rng,
@@ -499,11 +509,11 @@ impl<'a> Search<'a> {
                 children: Vec::new(),
                 expanded: false,
                 exhausted: false,
-                given_up: false,
             }],
             memo: HashMap::new(),
             diverged: HashSet::new(),
             blamed: HashMap::new(),
+            dead: HashSet::new(),
             pending: HashSet::new(),
             stats: SearchStats::default(),
             legal_sums: vec![(0.0, 0); depth + 1],
@@ -697,11 +707,6 @@ impl<'a> Search<'a> {
                 break;
             }
             self.nodes[i].exhausted = true;
-            let given_up = self.nodes[i]
-                .children
-                .iter()
-                .any(|&c| self.nodes[c].given_up);
-            self.nodes[i].given_up |= given_up;
             p = self.nodes[i].parent;
         }
     }
@@ -750,7 +755,6 @@ impl<'a> Search<'a> {
                 children: Vec::new(),
                 expanded: false,
                 exhausted: false,
-                given_up: false,
             });
             let id = self.nodes.len() - 1;
             self.nodes[node].children.push(id);
@@ -763,8 +767,8 @@ impl<'a> Search<'a> {
     /// backtracked out of), preferring a sequence not evaluated yet and, with
     /// `avoid_diverged_prefixes`, one that does not begin as an evaluated sequence did up to
     /// where it left the motion: [`Completion::Diverged`] when every one found does (and the
-    /// walk saw them all), [`Completion::None`] when there is none, [`Completion::CutShort`]
-    /// when the walk reached the node limit first.
+    /// walk saw them all), [`Completion::None`] when there is none. A walk that reaches the
+    /// node limit first goes on remembering dead states ([`MctsSettings::rollout_node_limit`]).
     fn rollout(&mut self, chosen: Vec<Mode>) -> Completion {
         let avoid = self.settings.avoid_diverged_prefixes;
         if avoid && (1..=chosen.len()).any(|l| self.diverged.contains(&chosen[..l])) {
@@ -774,22 +778,32 @@ impl<'a> Search<'a> {
             greedy: self.rollouts < self.settings.greedy_rollouts,
             avoid,
             visited: 0,
+            remember: false,
             fallback: None,
             avoided: false,
+            passed_over: 0,
         };
         self.rollouts += 1;
+        let limit = self.settings.rollout_node_limit;
         let mut found = self.rollout_from(chosen.clone(), &mut walk);
         if found.is_none() && walk.fallback.is_none() && walk.avoided {
-            if walk.visited <= self.settings.rollout_node_limit {
+            if !walk.cut_short(limit) {
                 return Completion::Diverged;
             }
             // The walk was cut short: take a completion through a diverged prefix.
             (walk.avoid, walk.visited) = (false, 0);
+            found = self.rollout_from(chosen.clone(), &mut walk);
+        }
+        if found.is_none() && walk.fallback.is_none() && walk.cut_short(limit) {
+            self.stats.cut_short += 1;
+            (walk.remember, walk.avoided) = (true, false);
             found = self.rollout_from(chosen, &mut walk);
+            if found.is_none() && walk.fallback.is_none() && walk.avoided {
+                return Completion::Diverged;
+            }
         }
         match found.or(walk.fallback) {
             Some(sequence) => Completion::Sequence(sequence),
-            None if walk.visited > self.settings.rollout_node_limit => Completion::CutShort,
             None => Completion::None,
         }
     }
@@ -798,6 +812,7 @@ impl<'a> Search<'a> {
         walk.visited += 1;
         if walk.avoid && self.diverged.contains(&chosen) {
             walk.avoided = true;
+            walk.passed_over += 1;
             return None;
         }
         if chosen.len() == self.horizon {
@@ -805,12 +820,13 @@ impl<'a> Search<'a> {
                 return None;
             }
             if self.memo.contains_key(&chosen) || self.pending.contains(&chosen) {
+                walk.passed_over += 1;
                 walk.fallback.get_or_insert(chosen);
                 return None;
             }
             return Some(chosen);
         }
-        if walk.visited > self.settings.rollout_node_limit {
+        if walk.cut_short(self.settings.rollout_node_limit) {
             return None;
         }
         let mut legal = self.legal(&chosen);
@@ -831,12 +847,20 @@ impl<'a> Search<'a> {
             if !self.passes_ahead(chosen.len(), a) {
                 continue;
             }
+            let state = (chosen.len() + 1, a);
+            if walk.remember && self.dead.contains(&state) {
+                continue;
+            }
+            let passed_over = walk.passed_over;
             let mut next = chosen.clone();
             next.push(self.rules.modes[a].clone());
             if let Some(done) = self.rollout_from(next, walk) {
                 return Some(done);
             }
-            if walk.visited > self.settings.rollout_node_limit {
+            if walk.remember && walk.passed_over == passed_over {
+                self.dead.insert(state);
+            }
+            if walk.cut_short(self.settings.rollout_node_limit) {
                 return None;
             }
         }
@@ -899,14 +923,6 @@ impl<'a> Search<'a> {
             Completion::Diverged => {
                 // Not exhausted: its terminal nodes are still evaluated once selected.
                 self.stats.diverged += 1;
-                Job::Known(0.0)
-            }
-            Completion::CutShort => {
-                // Given up on as if exhausted (the search would otherwise walk the node limit
-                // again below it at every selection), but not settled.
-                self.stats.cut_short += 1;
-                self.nodes[leaf].given_up = true;
-                self.mark_exhausted(leaf);
                 Job::Known(0.0)
             }
             Completion::Sequence(seq) => {
@@ -1135,7 +1151,7 @@ impl<'a> Search<'a> {
                     child_visits: n.children.iter().map(|&c| self.nodes[c].visits).collect(),
                     visits: n.visits,
                     value_sum: n.value_sum,
-                    exhausted: n.exhausted && !n.given_up,
+                    exhausted: n.exhausted,
                 }
             })
             .collect()

@@ -42,6 +42,7 @@ mod recording;
 mod region_defaults;
 mod robust_selection;
 mod rolling_tips;
+mod rollout_node_limit;
 mod rollout_novelty;
 mod same_seed_same_output;
 mod scenario_errors;

@@ -1,8 +1,7 @@
 //! What a search settles is a proof, and datasets keep it. A sample a collection marks
 //! exhausted and not positive has no feasible completion: every legal completion of it,
-//! enumerated here by the mode rules and scored one by one by the ADMM, is infeasible. A
-//! rollout cut short by its node limit settles nothing: a search whose every rollout is cut
-//! short gives its leaves up, and none of its nodes is recorded as settled. `train-classifier --data` trains
+//! enumerated here by the mode rules and scored one by one by the ADMM, is infeasible.
+//! `train-classifier --data` trains
 //! on exactly the settled states of a dataset (the positives and the exhausted ones), counted
 //! here from the file; a dataset written before samples were marked is refused by it and by a
 //! resumed collection, each naming the file and the field.
@@ -16,12 +15,9 @@ use dexplan::learn::completion::Label;
 use dexplan::learn::features::ActionSpace;
 use dexplan::learn::tasks::composite_task;
 use dexplan::learn::{Dataset, TrainSettings};
-use dexplan::plan::mcts::{MctsSettings, Search, SearchStatus};
 use dexplan::plan::modes::{Mode, ModeRules};
-use dexplan::plan::policy::Uniform;
 use dexplan::plan::score::score_sequence;
 use dexplan::plan::sequence::ContactSequence;
-use dexplan::scenario::Scenario;
 
 /// Every complete legal sequence that begins with `prefix`, depth first; `None` when there
 /// are more than `cap`.
@@ -148,28 +144,4 @@ fn a_settled_state_without_a_feasible_sequence_has_no_feasible_completion() {
         "{message}"
     );
     std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
-fn a_rollout_cut_short_settles_nothing() {
-    let text = "[motion]\n[motion.random]\nprimitive = \"SC\"\ncount = 1\nseed = 3\n";
-    let problem = Scenario::load(&common::scenario_file("cut-short", text))
-        .unwrap()
-        .problem;
-    assert!(ModeRules::new(&problem.task, problem.reachability()).has_complete_sequence());
-    let settings = MctsSettings {
-        budget: 2,
-        rollout_node_limit: 1,
-        ..MctsSettings::default()
-    };
-    let mut search = Search::new(&problem, &Uniform, settings);
-    while search.next_feasible().is_some() {}
-    // Every rollout is cut short: the search gives its leaves up and ends without a plan, but
-    // none of its nodes, the root included, is recorded as settled.
-    let outcome = search.outcome();
-    assert!(outcome.stats.cut_short > 0);
-    assert_eq!(outcome.status, SearchStatus::NoLegalSequence);
-    let nodes = search.expanded_nodes();
-    assert!(!nodes.is_empty());
-    assert!(nodes.iter().all(|n| !n.exhausted), "{nodes:?}");
 }
