@@ -411,9 +411,13 @@ impl fmt::Display for PlanReport {
             t.search * 1e3
         )?;
         let s = &o.stats;
+        let past_limit = match s.cut_short {
+            0 => String::new(),
+            n => format!(", {n} rollouts walked past the node limit (remembering dead states)"),
+        };
         writeln!(
             f,
-            "  tree: {} nodes, {} expanded, {} dead ends, {} memo hits, {} pruned by failed mode tests; legal actions per node {:.1} on average, {} at most",
+            "  tree: {} nodes, {} expanded, {} dead ends, {} memo hits, {} pruned by failed mode tests{past_limit}; legal actions per node {:.1} on average, {} at most",
             s.nodes,
             s.expanded,
             s.dead_ends,
