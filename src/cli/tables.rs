@@ -70,6 +70,10 @@ pub struct Table1Args {
     /// scenario's `[planner.mcts] stage_segments`).
     #[arg(long)]
     stage_segments: Option<usize>,
+    /// ADMM restarts from other contact locations after an infeasible run (default: the base
+    /// scenario's `[planner.admm] restarts`).
+    #[arg(long)]
+    admm_restarts: Option<usize>,
     /// Plan with the learned search only (the untrained rows do not read the model).
     #[arg(long)]
     learned_only: bool,
@@ -92,6 +96,7 @@ impl Table1Args {
                 workers: self.workers,
                 stage_segments: self.stage_segments,
                 search_seeds: usize::from(self.search_seeds),
+                admm_restarts: self.admm_restarts,
                 ..Table1Settings::default()
             },
             out: self.out,

@@ -42,6 +42,9 @@ pub struct Table1Settings {
     /// a run of the table: with a few, a guide's average no longer hangs on the luck of one
     /// seed's random tie-breaks and draws.
     pub search_seeds: usize,
+    /// ADMM restarts from other locations (`[planner.admm] restarts`); `None`: the base
+    /// scenario's.
+    pub admm_restarts: Option<usize>,
 }
 
 impl Default for Table1Settings {
@@ -56,6 +59,7 @@ impl Default for Table1Settings {
             workers: 2,
             stage_segments: None,
             search_seeds: 1,
+            admm_restarts: None,
         }
     }
 }
@@ -158,7 +162,10 @@ fn candidate(
     k: usize,
 ) -> Result<Candidate, LearnError> {
     let seed = test_seed(segments, k);
-    let problem = composite_task(&settings.scenario, &settings.primitives, segments, seed)?;
+    let mut problem = composite_task(&settings.scenario, &settings.primitives, segments, seed)?;
+    if let Some(k) = settings.admm_restarts {
+        problem.settings_mut().admm.restarts = k;
+    }
     let t0 = Instant::now();
     let complete = ModeRules::new(&problem.task, problem.reachability()).has_complete_sequence();
     let ik_s = t0.elapsed().as_secs_f64();

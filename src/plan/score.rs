@@ -99,17 +99,38 @@ pub fn score_with_memory(
     seq.check(task)?;
     let started = Instant::now();
     let allowance = settings.score.angle_allowance();
-    let sol = admm::solve(task, seq, &settings.admm, None, memory, allowance);
-    let admm_time_s = started.elapsed().as_secs_f64();
-    let solved = has_solution(sol.status, settings.score.require_balance);
-    let mut applied = applied_wrenches(task, seq, &sol);
-    let motion = integrated_motion(task, &applied.wrenches, &settings.score);
-    let threshold = settings.score.threshold;
-    let r = if solved && motion.path_distance <= threshold {
-        reward(motion.error.distance, threshold)
-    } else {
-        0.0
+    let solve = |warm: Option<&admm::WarmStart>, admm_time: &mut f64| {
+        let t0 = Instant::now();
+        let sol = admm::solve(task, seq, &settings.admm, warm, memory, allowance);
+        *admm_time += t0.elapsed().as_secs_f64();
+        Judged::of(task, seq, &settings.score, sol)
     };
+    let mut admm_time_s = 0.0;
+    let mut judged = solve(None, &mut admm_time_s);
+    // Restarts from other locations while the score finds the solution infeasible and the run
+    // did not prove it so (a failed sub-problem or mode test holds wherever a run starts).
+    for k in 1..=settings.admm.restarts {
+        let proved = matches!(
+            judged.sol.status,
+            AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
+        );
+        if judged.feasible() || proved {
+            break;
+        }
+        let start = admm::starts::restart(task, &judged.sol.warm, k, settings.admm.rho);
+        let next = solve(Some(&start), &mut admm_time_s);
+        if next.feasible() {
+            judged = next;
+        }
+    }
+    let feasible = judged.feasible();
+    let Judged {
+        sol,
+        mut applied,
+        motion,
+        reward: r,
+        ..
+    } = judged;
     let evaluation = PlanEvaluation {
         final_position: v3(&motion.last.translation.vector),
         final_quaternion_wxyz: quat(&motion.last),
@@ -119,7 +140,7 @@ pub fn score_with_memory(
         path_distance: motion.path_distance,
         diverged_at_step: motion.diverged_at_step,
         reward: r,
-        feasible: solved && r > 0.0,
+        feasible,
         admm_status: sol.status,
         admm_iterations: sol.iterations,
         admm_trace: sol.trace.clone(),
@@ -136,6 +157,42 @@ pub fn score_with_memory(
         grip(problem, &mut applied.steps);
     }
     Ok(plan_of(task, seq, applied.steps, evaluation))
+}
+
+/// One ADMM run's solution and what the score makes of it.
+struct Judged {
+    sol: AdmmSolution,
+    /// Whether the run left a solution to judge ([`has_solution`]).
+    solved: bool,
+    applied: Applied,
+    motion: IntegratedMotion,
+    reward: f64,
+}
+
+impl Judged {
+    /// Integrates the object under `sol`'s forces and rewards its final pose if the solution
+    /// counts and the path stayed within the threshold.
+    fn of(task: &Task, seq: &ContactSequence, score: &ScoreSettings, sol: AdmmSolution) -> Self {
+        let solved = has_solution(sol.status, score.require_balance);
+        let applied = applied_wrenches(task, seq, &sol);
+        let motion = integrated_motion(task, &applied.wrenches, score);
+        let reward = match solved && motion.path_distance <= score.threshold {
+            true => reward(motion.error.distance, score.threshold),
+            false => 0.0,
+        };
+        Self {
+            sol,
+            solved,
+            applied,
+            motion,
+            reward,
+        }
+    }
+
+    /// Feasible (paper III-A-4): a solution whose reward is positive.
+    fn feasible(&self) -> bool {
+        self.solved && self.reward > 0.0
+    }
 }
 
 /// Whether the optimiser left a solution to judge. Every status but a failed sub-problem leaves

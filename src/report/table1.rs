@@ -288,7 +288,13 @@ fn method(settings: &Table1Settings) -> String {
             Some(k) => format!("searched in stages of {k} segments (`--stage-segments {k}`)"),
             None => "staged as the base scenario says".to_string(),
         }
-    )
+    ) + &match settings.admm_restarts {
+        Some(k) => format!(
+            " ADMM restarts: up to {k} runs from other contact locations after a run the score \
+             finds infeasible (`--admm-restarts {k}`).\n"
+        ),
+        None => String::new(),
+    }
 }
 
 /// Draws the table's evaluations and successes against T, the untrained search beside the

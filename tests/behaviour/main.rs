@@ -6,6 +6,7 @@ mod common;
 mod admm_early_decision;
 mod admm_infeasible;
 mod admm_primitives;
+mod admm_restarts;
 mod admm_stall;
 mod admm_statuses;
 mod admm_torque_test;

@@ -165,6 +165,7 @@ fn collection_and_training_repeat_exactly_and_the_model_guides_table1() {
             workers: 1,
             stage_segments: None,
             search_seeds: 1,
+            admm_restarts: None,
         },
         out: dir.join("table1.md"),
         command_line: "cargo run -- table1 (test)".into(),

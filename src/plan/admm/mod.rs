@@ -24,6 +24,7 @@ mod dual;
 mod forces;
 mod layout;
 mod relaxation;
+pub mod starts;
 mod verdicts;
 mod xstep;
 mod zstep;
@@ -147,6 +148,13 @@ pub struct AdmmSettings {
     /// See `torque_test` [N·m] (default 1e-3, a thousand times `torque_tolerance`: runs that
     /// balance within a few iterations are not held up).
     pub torque_test_residual: f64,
+    /// Runs from other contact locations after a run whose solution the score finds
+    /// infeasible, up to this many, until one is feasible (default 0: one run from the regions'
+    /// centres). The split is biconvex, so a run ends at a stationary point that depends on
+    /// where its locations start: from the centres a finger's lever is short and a rotation's
+    /// run can stall far from balance where a start nearer an edge balances (see
+    /// [`starts`]). Each restart costs up to a whole run.
+    pub restarts: usize,
 }
 
 impl Default for AdmmSettings {
@@ -178,6 +186,7 @@ impl Default for AdmmSettings {
             ground_force_weight: 1e-4,
             torque_test: true,
             torque_test_residual: 1e-3,
+            restarts: 0,
         }
     }
 }
