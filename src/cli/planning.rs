@@ -134,11 +134,15 @@ impl EvaluateArgs {
             let line = match json {
                 true => serde_json::to_string(e).map_err(anyhow::Error::from),
                 false => Ok(format!(
-                    "{} | {} | ADMM {:?} after {} iterations | reward {:.4} | {:.1} ms",
+                    "{} | {} | ADMM {:?} after {} iterations{} | reward {:.4} | {:.1} ms",
                     e.sequence.to_text(),
                     if e.feasible { "feasible" } else { "infeasible" },
                     e.admm_status,
                     e.admm_iterations,
+                    match e.restart_runs {
+                        0 => String::new(),
+                        n => format!(" ({n} restarts, {} iterations)", e.restart_iterations),
+                    },
                     e.reward,
                     e.time_s * 1e3
                 )),

@@ -262,6 +262,13 @@ impl fmt::Display for EvaluateReport {
             e.wall_time_s * 1e3,
             e.admm_time_s * 1e3
         )?;
+        if e.restart_runs > 0 {
+            writeln!(
+                f,
+                "  ADMM restarts: {} runs, {} iterations",
+                e.restart_runs, e.restart_iterations
+            )?;
+        }
         write!(f, "{}", self.written)
     }
 }

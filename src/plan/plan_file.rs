@@ -150,7 +150,14 @@ pub struct PlanEvaluation {
     pub torque_residual: f64,
     /// Largest force residual [N].
     pub force_residual: f64,
-    /// Wall time of the ADMM [s].
+    /// ADMM restarts run after the first run (`[planner.admm] restarts`; 0 in plan files
+    /// written before they were recorded).
+    #[serde(default)]
+    pub restart_runs: usize,
+    /// Iterations of those restarts, summed.
+    #[serde(default)]
+    pub restart_iterations: usize,
+    /// Wall time of the ADMM, every run summed [s].
     pub admm_time_s: f64,
     /// Wall time of the whole evaluation (ADMM, integration, plan assembly) [s].
     pub wall_time_s: f64,

@@ -4,7 +4,7 @@
 use crate::dynamics::{PoseError, integrate};
 use crate::motion::Wrench;
 use crate::plan::Problem;
-use crate::plan::admm::{self, AdmmSolution, AdmmStatus, Memory};
+use crate::plan::admm::{self, AdmmSettings, AdmmSolution, AdmmStatus, Memory, WarmStart, starts};
 use crate::plan::plan_file::{
     ContactPlan, PLAN_FORMAT, PlanDesired, PlanEvaluation, PlanFinger, PlanGround, PlanObject,
     PlanRegion, PlanResidual, PlanStep, quat, v3,
@@ -99,30 +99,17 @@ pub fn score_with_memory(
     seq.check(task)?;
     let started = Instant::now();
     let allowance = settings.score.angle_allowance();
-    let solve = |warm: Option<&admm::WarmStart>, admm_time: &mut f64| {
+    let mut admm_time_s = 0.0;
+    let mut solve = |admm_settings: &AdmmSettings, warm: Option<&WarmStart>| {
         let t0 = Instant::now();
-        let sol = admm::solve(task, seq, &settings.admm, warm, memory, allowance);
-        *admm_time += t0.elapsed().as_secs_f64();
+        let sol = admm::solve(task, seq, admm_settings, warm, memory, allowance);
+        admm_time_s += t0.elapsed().as_secs_f64();
         Judged::of(task, seq, &settings.score, sol)
     };
-    let mut admm_time_s = 0.0;
-    let mut judged = solve(None, &mut admm_time_s);
-    // Restarts from other locations while the score finds the solution infeasible and the run
-    // did not prove it so (a failed sub-problem or mode test holds wherever a run starts).
-    for k in 1..=settings.admm.restarts {
-        let proved = matches!(
-            judged.sol.status,
-            AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
-        );
-        if judged.feasible() || proved {
-            break;
-        }
-        let start = admm::starts::restart(task, &judged.sol.warm, k, settings.admm.rho);
-        let next = solve(Some(&start), &mut admm_time_s);
-        if next.feasible() {
-            judged = next;
-        }
-    }
+    let first = solve(&settings.admm, None);
+    let mut restarts = RestartCost::default();
+    let judged =
+        race_restarts(task, &first, &settings.admm, &mut solve, &mut restarts).unwrap_or(first);
     let feasible = judged.feasible();
     let Judged {
         sol,
@@ -146,6 +133,8 @@ pub fn score_with_memory(
         admm_trace: sol.trace.clone(),
         torque_residual: sol.torque_residual,
         force_residual: sol.force_residual,
+        restart_runs: restarts.runs,
+        restart_iterations: restarts.iterations,
         admm_time_s,
         wall_time_s: started.elapsed().as_secs_f64(),
     };
@@ -157,6 +146,74 @@ pub fn score_with_memory(
         grip(problem, &mut applied.steps);
     }
     Ok(plan_of(task, seq, applied.steps, evaluation))
+}
+
+/// What the restarts of one evaluation ran: starts probed and iterations in all.
+#[derive(Debug, Default)]
+struct RestartCost {
+    runs: usize,
+    iterations: usize,
+}
+
+/// The restarts after a `first` run that the score finds infeasible and that did not prove so
+/// (a failed sub-problem or mode test holds wherever a run starts; `AdmmSettings::restarts`),
+/// raced: from each start in turn a probe of `restart_probe_iterations`, the first that ends
+/// feasible kept; then the `restart_finalists` probes cut short whose motions stayed closest
+/// to the desired one (the smallest largest D on the way) go on from where they stopped, the
+/// first feasible kept. `solve` runs the ADMM
+/// from a start and judges the run.
+fn race_restarts(
+    task: &Task,
+    first: &Judged,
+    admm: &AdmmSettings,
+    solve: &mut dyn FnMut(&AdmmSettings, Option<&WarmStart>) -> Judged,
+    cost: &mut RestartCost,
+) -> Option<Judged> {
+    let proved = matches!(
+        first.sol.status,
+        AdmmStatus::Infeasible | AdmmStatus::NumericalFailure
+    );
+    if admm.restarts == 0 || first.feasible() || proved {
+        return None;
+    }
+    let restart = AdmmSettings {
+        stall_iterations: admm.restart_stall_iterations.min(admm.stall_iterations),
+        ..admm.clone()
+    };
+    let probe_length = admm.restart_probe_iterations.min(admm.max_iterations);
+    let probe = AdmmSettings {
+        max_iterations: probe_length,
+        ..restart.clone()
+    };
+    let rest = AdmmSettings {
+        max_iterations: admm.max_iterations - probe_length,
+        ..restart
+    };
+    let mut cut_short = Vec::new();
+    for k in 1..=admm.restarts {
+        let start = starts::restart(task, &first.sol.warm, k, admm.rho);
+        let run = solve(&probe, Some(&start));
+        cost.runs += 1;
+        cost.iterations += run.sol.iterations;
+        if run.feasible() {
+            return Some(run);
+        }
+        if run.sol.status == AdmmStatus::IterationLimit && rest.max_iterations > 0 {
+            cut_short.push(run);
+        }
+    }
+    // A stable sort: equal distances keep their starts' order.
+    cut_short.sort_by(|a, b| a.motion.path_distance.total_cmp(&b.motion.path_distance));
+    for probed in cut_short.into_iter().take(admm.restart_finalists) {
+        let mut run = solve(&rest, Some(&probed.sol.warm));
+        cost.iterations += run.sol.iterations;
+        run.sol.iterations += probed.sol.iterations;
+        run.sol.trace.splice(0..0, probed.sol.trace);
+        if run.feasible() {
+            return Some(run);
+        }
+    }
+    None
 }
 
 /// One ADMM run's solution and what the score makes of it.

@@ -2,14 +2,15 @@
 //! a sequence whose run from the regions' centres stalls off balance can balance from other
 //! contact locations. The restarted plan is checked against the equations of motion summed
 //! here from its own contact points and forces (not the ADMM's residuals) and for sticking
-//! contacts; a sequence the first run already makes feasible is left as it was.
+//! contacts; a sequence the first run already makes feasible is left as it was; restarts that
+//! grind far from balance are cut short without changing the verdict.
 
 use crate::common;
 
 use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
 use dexplan::motion::Primitive;
 use dexplan::plan::Problem;
-use dexplan::plan::admm::AdmmStatus;
+use dexplan::plan::admm::{AdmmSettings, AdmmStatus};
 use dexplan::plan::plan_file::ContactPlan;
 use dexplan::plan::score::{Finish, score_sequence, score_with_memory};
 use dexplan::plan::sequence::ContactSequence;
@@ -27,8 +28,17 @@ const MIXED: &[Primitive] = &[
 /// A mixed composite of 4 segments (T = 192), motion seed 1 004 014 (the mixed table's task
 /// 14).
 fn task() -> Problem {
-    composite_task(&common::repo(BASE_SCENARIO), MIXED, 4, 1_004_014).unwrap()
+    mixed_task(1_004_014)
 }
+
+fn mixed_task(seed: u64) -> Problem {
+    composite_task(&common::repo(BASE_SCENARIO), MIXED, 4, seed).unwrap()
+}
+
+/// The learned search's first sequence on the mixed table's task 18 (motion seed 1 004 018) at
+/// search seed 0: it stalls near 0.1 N·m from the centres and from every restart.
+const STALLS_FROM_EVERY_START: &str = "0,0 1,0 1,4 1,4 1,4 1,4 1,4 0,4 3,4 3,4 3,4 3,4 3,4 3,0 \
+                                       3,5 3,5 3,5 3,5 3,5 3,5 3,5 3,5 3,5 3,5";
 
 /// The learned search's first sequence on it at search seed 0: from the centres its ADMM
 /// stalls and the object leaves the motion at step 36.
@@ -136,4 +146,43 @@ fn restarts_leave_a_sequence_feasible_from_the_centres_as_it_was() {
         restarted.evaluation.admm_iterations,
         once.evaluation.admm_iterations
     );
+}
+
+#[test]
+fn restarts_that_grind_far_from_balance_are_cut_short_without_changing_the_verdict() {
+    let seq = ContactSequence::parse(STALLS_FROM_EVERY_START, 2).unwrap();
+    let defaults = AdmmSettings::default();
+    let evaluate = |probe_iterations, stall_iterations| {
+        let mut problem = mixed_task(1_004_018);
+        let admm = &mut problem.settings_mut().admm;
+        admm.restarts = 8;
+        admm.restart_probe_iterations = probe_iterations;
+        admm.restart_stall_iterations = stall_iterations;
+        let memory = problem.admm_memory();
+        score_with_memory(&problem, &seq, memory, Finish::EvaluationOnly)
+            .unwrap()
+            .evaluation
+    };
+    // Every restart run to its end as patiently as the first run; to its end with the restarts'
+    // patience; raced (the defaults).
+    let whole = evaluate(defaults.max_iterations, defaults.stall_iterations);
+    let impatient = evaluate(defaults.max_iterations, defaults.restart_stall_iterations);
+    let raced = evaluate(
+        defaults.restart_probe_iterations,
+        defaults.restart_stall_iterations,
+    );
+    for e in [&whole, &impatient, &raced] {
+        assert!(!e.feasible);
+        assert_eq!(e.restart_runs, 8, "every start was tried");
+        // The verdict rests on the first run, kept when no restart is feasible.
+        assert_eq!(e.admm_iterations, whole.admm_iterations);
+        assert_eq!(e.distance, whole.distance);
+    }
+    let iterations = [&whole, &impatient, &raced].map(|e| e.restart_iterations);
+    assert!(
+        iterations[0] > iterations[1] && iterations[1] > iterations[2],
+        "restart iterations {iterations:?}"
+    );
+    // The race: eight probes of five iterations and at most two runs on to the end.
+    assert!(iterations[2] <= 8 * 5 + 2 * (defaults.max_iterations - 5));
 }

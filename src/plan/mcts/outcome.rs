@@ -126,8 +126,12 @@ pub struct EvaluatedSequence {
     pub feasible: bool,
     /// How its ADMM ended.
     pub admm_status: AdmmStatus,
-    /// ADMM iterations run.
+    /// ADMM iterations run (of the run kept: the first, or the restart that made it feasible).
     pub admm_iterations: usize,
+    /// ADMM restarts run after the first run.
+    pub restart_runs: usize,
+    /// Iterations of those restarts, summed.
+    pub restart_iterations: usize,
     /// The first step whose integrated pose is more than D_th off the desired one (left out
     /// when none is).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -146,6 +150,8 @@ impl EvaluatedSequence {
             feasible: e.feasible,
             admm_status: e.admm_status,
             admm_iterations: e.admm_iterations,
+            restart_runs: e.restart_runs,
+            restart_iterations: e.restart_iterations,
             diverged_at_step: e.diverged_at_step,
             time_s: e.wall_time_s,
         }
