@@ -158,10 +158,10 @@ struct RestartCost {
 /// The restarts after a `first` run that the score finds infeasible and that did not prove so
 /// (a failed sub-problem or mode test holds wherever a run starts; `AdmmSettings::restarts`),
 /// raced: from each start in turn a probe of `restart_probe_iterations`, the first that ends
-/// feasible kept; then the `restart_finalists` probes cut short whose motions stayed closest
-/// to the desired one (the smallest largest D on the way) go on from where they stopped, the
-/// first feasible kept. `solve` runs the ADMM
-/// from a start and judges the run.
+/// feasible kept (where it was cut short, its end if the score rewards that more); then the
+/// `restart_finalists` probes cut short whose motions stayed closest to the desired one (the
+/// smallest largest D on the way) go on from where they stopped, the first feasible kept.
+/// `solve` runs the ADMM from a start and judges the run.
 fn race_restarts(
     task: &Task,
     first: &Judged,
@@ -195,25 +195,43 @@ fn race_restarts(
         let run = solve(&probe, Some(&start));
         cost.runs += 1;
         cost.iterations += run.sol.iterations;
+        let cut = run.sol.status == AdmmStatus::IterationLimit && rest.max_iterations > 0;
+        if run.feasible() && cut {
+            // Cut short before it balanced: its end is kept where the score rewards it more.
+            let end = go_on(solve, &rest, &run, cost);
+            return Some(if end.reward > run.reward { end } else { run });
+        }
         if run.feasible() {
             return Some(run);
         }
-        if run.sol.status == AdmmStatus::IterationLimit && rest.max_iterations > 0 {
+        if cut {
             cut_short.push(run);
         }
     }
     // A stable sort: equal distances keep their starts' order.
     cut_short.sort_by(|a, b| a.motion.path_distance.total_cmp(&b.motion.path_distance));
-    for probed in cut_short.into_iter().take(admm.restart_finalists) {
-        let mut run = solve(&rest, Some(&probed.sol.warm));
-        cost.iterations += run.sol.iterations;
-        run.sol.iterations += probed.sol.iterations;
-        run.sol.trace.splice(0..0, probed.sol.trace);
+    for probed in cut_short.iter().take(admm.restart_finalists) {
+        let run = go_on(solve, &rest, probed, cost);
         if run.feasible() {
             return Some(run);
         }
     }
     None
+}
+
+/// Runs a probe cut short on from its iterate (locations, duals, ρ) with the settings `rest`;
+/// the run's iterations and trace include the probe's.
+fn go_on(
+    solve: &mut dyn FnMut(&AdmmSettings, Option<&WarmStart>) -> Judged,
+    rest: &AdmmSettings,
+    probed: &Judged,
+    cost: &mut RestartCost,
+) -> Judged {
+    let mut run = solve(rest, Some(&probed.sol.warm));
+    cost.iterations += run.sol.iterations;
+    run.sol.iterations += probed.sol.iterations;
+    run.sol.trace.splice(0..0, probed.sol.trace.iter().cloned());
+    run
 }
 
 /// One ADMM run's solution and what the score makes of it.

@@ -35,6 +35,11 @@ fn mixed_task(seed: u64) -> Problem {
     composite_task(&common::repo(BASE_SCENARIO), MIXED, 4, seed).unwrap()
 }
 
+/// The learned search's fifth sequence on the mixed table's task 7 (motion seed 1 004 007) at
+/// search seed 6: a restart's probe ends near the goal before the torque balances.
+const FEASIBLE_WHEN_CUT_SHORT: &str = "1,4 1,0 1,4 1,4 1,4 1,4 1,4 1,0 1,2 1,2 1,2 1,2 1,2 0,2 \
+                                       1,2 1,2 1,2 1,2 1,2 1,2 1,2 1,2 1,2 1,2";
+
 /// The learned search's first sequence on the mixed table's task 18 (motion seed 1 004 018) at
 /// search seed 0: it stalls near 0.1 N·m from the centres and from every restart.
 const STALLS_FROM_EVERY_START: &str = "0,0 1,0 1,4 1,4 1,4 1,4 1,4 0,4 3,4 3,4 3,4 3,4 3,4 3,0 \
@@ -185,4 +190,30 @@ fn restarts_that_grind_far_from_balance_are_cut_short_without_changing_the_verdi
     );
     // The race: eight probes of five iterations and at most two runs on to the end.
     assert!(iterations[2] <= 8 * 5 + 2 * (defaults.max_iterations - 5));
+}
+
+#[test]
+fn a_probe_feasible_when_cut_short_is_run_on_and_the_better_kept() {
+    let seq = ContactSequence::parse(FEASIBLE_WHEN_CUT_SHORT, 2).unwrap();
+    let defaults = AdmmSettings::default();
+    let evaluate = |probe_iterations| {
+        let mut problem = mixed_task(1_004_007);
+        let admm = &mut problem.settings_mut().admm;
+        admm.restarts = 8;
+        admm.restart_probe_iterations = probe_iterations;
+        let memory = problem.admm_memory();
+        score_with_memory(&problem, &seq, memory, Finish::EvaluationOnly)
+            .unwrap()
+            .evaluation
+    };
+    let raced = evaluate(defaults.restart_probe_iterations);
+    assert!(raced.feasible && raced.reward > 0.0);
+    assert!(raced.distance <= 0.03 && raced.path_distance <= 0.03);
+    // The probe that made it feasible went on past its 5 iterations before one was kept.
+    let probes = raced.restart_runs * defaults.restart_probe_iterations;
+    assert!(raced.restart_iterations > probes, "{raced:?}");
+    assert_eq!(raced.admm_trace.len(), raced.admm_iterations);
+    // Whole restarts, from the same starts, stall past the goal.
+    let whole = evaluate(defaults.max_iterations);
+    assert!(!whole.feasible);
 }

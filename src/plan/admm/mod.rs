@@ -158,8 +158,8 @@ pub struct AdmmSettings {
     /// Iterations of each restart's probe (default 5): the restarts race, every start run this
     /// far (in 5 iterations ρ can reach its largest value and spend two iterations there),
     /// then only the `restart_finalists` probes whose integrated motions stayed closest to the
-    /// desired one go on. A value of `max_iterations` or more runs every restart to its end,
-    /// in turn.
+    /// desired one go on (and a probe feasible when cut short, to keep its end if better). A
+    /// value of `max_iterations` or more runs every restart to its end, in turn.
     pub restart_probe_iterations: usize,
     /// Probes that go on to their end after the race (default 2).
     pub restart_finalists: usize,
