@@ -1,8 +1,8 @@
 //! ADMM restarts (`[planner.admm] restarts = 8`) of a sequence that stalls from every start:
 //! the learned search's first sequence on the mixed table's task 18 (motion seed 1 004 018,
-//! T = 192), evaluated without restarts, with every restart run to its end as patiently as the
-//! first run (probe 50, patience 25: the restarts before they raced), and raced (the
-//! defaults: probes of 5 iterations, two run on with patience 10), side by side. Each
+//! T = 192), evaluated without restarts, with every restart run to its end (probes of 50
+//! iterations: the restarts before they raced), and raced (the defaults: probes of 5
+//! iterations, three run on), side by side. Each
 //! evaluation starts on a problem that has learnt nothing, as a search's first does. Run with
 //! `cargo bench --profile dev --bench restarts -- --sample-size 10`.
 
@@ -29,16 +29,11 @@ fn bench(c: &mut Criterion) {
     let task = composite_task(&base, &mix, 4, 1_004_018).expect("the mixed table's task 18");
     let seq = ContactSequence::parse(SEQUENCE, 2).expect("valid sequence");
     let mut group = c.benchmark_group("restarts_of_a_stalled_sequence");
-    for (name, restarts, probe, patience) in [
-        ("none", 0, 5, 10),
-        ("run_to_their_end", 8, 50, 25),
-        ("raced", 8, 5, 10),
-    ] {
+    for (name, restarts, probe) in [("none", 0, 5), ("run_to_their_end", 8, 50), ("raced", 8, 5)] {
         let mut problem = task.clone();
         let admm = &mut problem.settings_mut().admm;
         admm.restarts = restarts;
         admm.restart_probe_iterations = probe;
-        admm.restart_stall_iterations = patience;
         let plan = score_sequence(&problem, &seq).expect("fits the task");
         assert!(!plan.evaluation.feasible, "{name}");
         let cold = || {

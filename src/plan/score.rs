@@ -176,18 +176,14 @@ fn race_restarts(
     if admm.restarts == 0 || first.feasible() || proved {
         return None;
     }
-    let restart = AdmmSettings {
-        stall_iterations: admm.restart_stall_iterations.min(admm.stall_iterations),
-        ..admm.clone()
-    };
     let probe_length = admm.restart_probe_iterations.min(admm.max_iterations);
     let probe = AdmmSettings {
         max_iterations: probe_length,
-        ..restart.clone()
+        ..admm.clone()
     };
     let rest = AdmmSettings {
         max_iterations: admm.max_iterations - probe_length,
-        ..restart
+        ..admm.clone()
     };
     let mut cut_short = Vec::new();
     for k in 1..=admm.restarts {

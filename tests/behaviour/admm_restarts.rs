@@ -157,39 +157,39 @@ fn restarts_leave_a_sequence_feasible_from_the_centres_as_it_was() {
 fn restarts_that_grind_far_from_balance_are_cut_short_without_changing_the_verdict() {
     let seq = ContactSequence::parse(STALLS_FROM_EVERY_START, 2).unwrap();
     let defaults = AdmmSettings::default();
-    let evaluate = |probe_iterations, stall_iterations| {
+    let evaluate = |probe_iterations| {
         let mut problem = mixed_task(1_004_018);
         let admm = &mut problem.settings_mut().admm;
         admm.restarts = 8;
         admm.restart_probe_iterations = probe_iterations;
-        admm.restart_stall_iterations = stall_iterations;
         let memory = problem.admm_memory();
         score_with_memory(&problem, &seq, memory, Finish::EvaluationOnly)
             .unwrap()
             .evaluation
     };
-    // Every restart run to its end as patiently as the first run; to its end with the restarts'
-    // patience; raced (the defaults).
-    let whole = evaluate(defaults.max_iterations, defaults.stall_iterations);
-    let impatient = evaluate(defaults.max_iterations, defaults.restart_stall_iterations);
-    let raced = evaluate(
-        defaults.restart_probe_iterations,
-        defaults.restart_stall_iterations,
-    );
-    for e in [&whole, &impatient, &raced] {
+    // Every restart run to its end, and raced (the defaults).
+    let whole = evaluate(defaults.max_iterations);
+    let raced = evaluate(defaults.restart_probe_iterations);
+    for e in [&whole, &raced] {
         assert!(!e.feasible);
         assert_eq!(e.restart_runs, 8, "every start was tried");
         // The verdict rests on the first run, kept when no restart is feasible.
         assert_eq!(e.admm_iterations, whole.admm_iterations);
         assert_eq!(e.distance, whole.distance);
     }
-    let iterations = [&whole, &impatient, &raced].map(|e| e.restart_iterations);
-    assert!(
-        iterations[0] > iterations[1] && iterations[1] > iterations[2],
-        "restart iterations {iterations:?}"
+    // The race: eight probes of five iterations and at most three runs on to the end, fewer
+    // iterations than eight whole runs.
+    let (p, f) = (
+        defaults.restart_probe_iterations,
+        defaults.restart_finalists,
     );
-    // The race: eight probes of five iterations and at most two runs on to the end.
-    assert!(iterations[2] <= 8 * 5 + 2 * (defaults.max_iterations - 5));
+    assert!(raced.restart_iterations <= 8 * p + f * (defaults.max_iterations - p));
+    assert!(
+        raced.restart_iterations < whole.restart_iterations,
+        "{} vs {} restart iterations",
+        raced.restart_iterations,
+        whole.restart_iterations
+    );
 }
 
 #[test]

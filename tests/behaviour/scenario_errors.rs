@@ -123,15 +123,14 @@ fn torque_test_residual_not_positive() {
 }
 
 #[test]
-fn restart_iteration_counts_zero() {
-    for field in ["restart_probe_iterations", "restart_stall_iterations"] {
-        let text = format!(
-            "{}[planner.admm]\nrestarts = 8\n{field} = 0\n",
-            with("", "")
-        );
-        let err = refused(field, &text, field);
-        assert!(err.contains("at least 1"), "{err}");
-    }
+fn restart_probe_iterations_zero() {
+    let field = "restart_probe_iterations";
+    let text = format!(
+        "{}[planner.admm]\nrestarts = 8\n{field} = 0\n",
+        with("", "")
+    );
+    let err = refused(field, &text, field);
+    assert!(err.contains("at least 1"), "{err}");
 }
 
 #[test]

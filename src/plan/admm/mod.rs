@@ -161,13 +161,8 @@ pub struct AdmmSettings {
     /// desired one go on (and a probe feasible when cut short, to keep its end if better). A
     /// value of `max_iterations` or more runs every restart to its end, in turn.
     pub restart_probe_iterations: usize,
-    /// Probes that go on to their end after the race (default 2).
+    /// Probes that go on to their end after the race (default 3).
     pub restart_finalists: usize,
-    /// `stall_iterations` of a restart, if fewer (default 10): those that balance showed it
-    /// within 9 stalls at the largest ρ on the mixed composites measured, while most of those
-    /// that do not grind slowly through all 25 far from balance (`reports/learning.md`,
-    /// "Cheaper restarts").
-    pub restart_stall_iterations: usize,
 }
 
 impl Default for AdmmSettings {
@@ -201,8 +196,7 @@ impl Default for AdmmSettings {
             torque_test_residual: 1e-3,
             restarts: 0,
             restart_probe_iterations: 5,
-            restart_finalists: 2,
-            restart_stall_iterations: 10,
+            restart_finalists: 3,
         }
     }
 }
@@ -218,7 +212,6 @@ impl AdmmSettings {
         let m = self.rho_max;
         require("rho_max", m, m >= self.rho, "must be at least rho")?;
         at_least_one("stall_iterations", self.stall_iterations)?;
-        at_least_one("restart_stall_iterations", self.restart_stall_iterations)?;
         at_least_one("restart_probe_iterations", self.restart_probe_iterations)?;
         let c = self.fixed_point_change;
         require(
