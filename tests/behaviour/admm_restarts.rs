@@ -11,7 +11,7 @@ use dexplan::learn::tasks::{BASE_SCENARIO, composite_task};
 use dexplan::motion::Primitive;
 use dexplan::plan::Problem;
 use dexplan::plan::admm::{AdmmSettings, AdmmStatus};
-use dexplan::plan::plan_file::ContactPlan;
+use dexplan::plan::plan_file::{ContactPlan, PlanEvaluation};
 use dexplan::plan::score::{Finish, score_sequence, score_with_memory};
 use dexplan::plan::sequence::ContactSequence;
 use nalgebra::Vector3;
@@ -153,20 +153,24 @@ fn restarts_leave_a_sequence_feasible_from_the_centres_as_it_was() {
     );
 }
 
+/// The evaluation of `seq` on the mixed task of motion seed `seed` with 8 restarts whose probes
+/// run `probe_iterations`.
+fn with_restarts(seed: u64, seq: &ContactSequence, probe_iterations: usize) -> PlanEvaluation {
+    let mut problem = mixed_task(seed);
+    let admm = &mut problem.settings_mut().admm;
+    admm.restarts = 8;
+    admm.restart_probe_iterations = probe_iterations;
+    let memory = problem.admm_memory();
+    score_with_memory(&problem, seq, memory, Finish::EvaluationOnly)
+        .unwrap()
+        .evaluation
+}
+
 #[test]
 fn restarts_that_grind_far_from_balance_are_cut_short_without_changing_the_verdict() {
     let seq = ContactSequence::parse(STALLS_FROM_EVERY_START, 2).unwrap();
     let defaults = AdmmSettings::default();
-    let evaluate = |probe_iterations| {
-        let mut problem = mixed_task(1_004_018);
-        let admm = &mut problem.settings_mut().admm;
-        admm.restarts = 8;
-        admm.restart_probe_iterations = probe_iterations;
-        let memory = problem.admm_memory();
-        score_with_memory(&problem, &seq, memory, Finish::EvaluationOnly)
-            .unwrap()
-            .evaluation
-    };
+    let evaluate = |probe_iterations| with_restarts(1_004_018, &seq, probe_iterations);
     // Every restart run to its end, and raced (the defaults).
     let whole = evaluate(defaults.max_iterations);
     let raced = evaluate(defaults.restart_probe_iterations);
@@ -196,16 +200,7 @@ fn restarts_that_grind_far_from_balance_are_cut_short_without_changing_the_verdi
 fn a_probe_feasible_when_cut_short_is_run_on_and_the_better_kept() {
     let seq = ContactSequence::parse(FEASIBLE_WHEN_CUT_SHORT, 2).unwrap();
     let defaults = AdmmSettings::default();
-    let evaluate = |probe_iterations| {
-        let mut problem = mixed_task(1_004_007);
-        let admm = &mut problem.settings_mut().admm;
-        admm.restarts = 8;
-        admm.restart_probe_iterations = probe_iterations;
-        let memory = problem.admm_memory();
-        score_with_memory(&problem, &seq, memory, Finish::EvaluationOnly)
-            .unwrap()
-            .evaluation
-    };
+    let evaluate = |probe_iterations| with_restarts(1_004_007, &seq, probe_iterations);
     let raced = evaluate(defaults.restart_probe_iterations);
     assert!(raced.feasible && raced.reward > 0.0);
     assert!(raced.distance <= 0.03 && raced.path_distance <= 0.03);
